@@ -23,8 +23,8 @@ from flatbrake.control.simple import ConstantController, FullController, NoBrake
 from flatbrake.control.slip_pi import SlipPIController
 from flatbrake.errors import ParameterError
 
-__all__ = ["COMPILED_STEPS", "CONTROLLERS", "compiled_step", "get_controller", "kind_tag", "make_controller",
-           "step_by_tag"]
+__all__ = ["COMPILED_STEPS", "CONTROLLERS", "compiled_step", "get_controller", "is_builtin_kind", "kind_tag",
+           "make_controller", "register_controller", "step_by_tag"]
 
 #: Every controller by registry name.
 CONTROLLERS: dict[str, type[Controller]] = {
@@ -47,6 +47,52 @@ if len(_kinds) != len(set(_kinds)):  # pragma: no cover - a programming error, c
 COMPILED_STEPS: dict[int, Any] = {
     c.kind: c.step_fn for c in CONTROLLERS.values() if issubclass(c, ArrayController)
 }
+
+#: Kernel codes of the controllers shipped with flatbrake. Only these are compiled into the
+#: simulator's on-disk cache: a controller registered at run time may reuse a code between
+#: sessions with other code behind it, so kernels that contain one are compiled in memory.
+_BUILTIN_KINDS: frozenset[int] = frozenset(COMPILED_STEPS)
+
+
+def is_builtin_kind(kind: int) -> bool:
+    """Whether ``kind`` is the kernel code of a controller shipped with flatbrake."""
+    return int(kind) in _BUILTIN_KINDS
+
+
+def register_controller(cls: type[Controller], name: str | None = None) -> type[Controller]:
+    """Add a controller class to the registry (usable as a class decorator).
+
+    Parameters
+    ----------
+    cls : type
+        A :class:`~flatbrake.control.base.Controller` subclass with ``name`` and ``Params``;
+        an :class:`~flatbrake.control.base.ArrayController` also needs a ``kind`` not used
+        by another registered controller.
+    name : str, optional
+        Registry name (default: ``cls.name``).
+
+    Raises
+    ------
+    ParameterError
+        If the name or the kernel code is taken, or ``cls`` is not a controller.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ParameterError(f"register_controller: {cls!r} is not a Controller subclass")
+    key = name or getattr(cls, "name", None)
+    if not isinstance(key, str) or not key:
+        raise ParameterError(f"register_controller: {cls.__name__} has no registry name")
+    if key in CONTROLLERS:
+        raise ParameterError(f"controller name {key!r} is already registered ({CONTROLLERS[key].__name__})")
+    if issubclass(cls, ArrayController):
+        kind = int(cls.kind)
+        if kind < 1 or kind in COMPILED_STEPS:
+            raise ParameterError(
+                f"controller {key!r}: kernel code kind = {kind} is taken or < 1; "
+                f"used: {sorted(COMPILED_STEPS)}"
+            )
+        COMPILED_STEPS[kind] = cls.step_fn
+    CONTROLLERS[key] = cls
+    return cls
 
 
 def kind_tag(kind: int) -> tuple[int, ...]:
