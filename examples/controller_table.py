@@ -1,10 +1,14 @@
-"""Issue 5 acceptance: the thesis controller ``flatness`` on the scenario suite, as a markdown table.
+"""The thesis controller ``flatness`` on the scenario suite, as a markdown table.
 
-Run from the repository root::
+Runs the nominal plants (plant = controller model), the mismatched plants (full LuGre
+tyre, rigid ring, hydraulic lag, sensor noise, model friction off by +-10 %), comfort
+stops and the unknown-road cases (a dry-road model on wet, snow and ice; mu jumps), and
+prints one row per run. Run from the repository root::
 
-    python examples/acceptance_issue5.py            # every case, serial
-    python examples/acceptance_issue5.py --jobs 2   # two worker processes
-    python examples/acceptance_issue5.py --only nominal
+    python examples/controller_table.py            # every case, serial
+    python examples/controller_table.py --jobs 2   # two worker processes
+    python examples/controller_table.py --only nominal
+    python examples/controller_table.py --controller flatness-ff   # feed-forward only
 
 Each row is one ``flatbrake simulate`` run; the same run from the command line is
 ``flatbrake simulate --scenario NAME --controller CONTROLLER --set KEY=VALUE ...``.
@@ -71,14 +75,11 @@ def switch_counts(blend: np.ndarray) -> tuple[int, int]:
 
 def run_case(case: Case) -> dict:
     from flatbrake.constants import KMH
-    from flatbrake.io.scenario import load_scenario
+    from flatbrake.io.scenario import apply_overrides, load_scenario
     from flatbrake.sim.metrics import summary, wheel_lock_time
     from flatbrake.sim.run import run_scenario, with_controller
 
-    sc = with_controller(load_scenario(case.scenario), case.controller)
-    from flatbrake.io.scenario import apply_overrides
-
-    sc = apply_overrides(sc, case.overrides)
+    sc = apply_overrides(with_controller(load_scenario(case.scenario), case.controller), case.overrides)
     res = run_scenario(sc)
     s = summary(res, sc)
     off, on = switch_counts(res.vehicle["outer_blend"]) if "outer_blend" in res.vehicle else (0, 0)
