@@ -1,4 +1,6 @@
-r"""The quarter car and its inner wheel-speed loop as python-control systems (SPEC §8, §6).
+r"""The quarter car and its inner wheel-speed loop as python-control systems (thesis §6).
+
+Derivations and checks: ``docs/analysis.md`` §6.
 
 :func:`quarter_car_iosys` wraps the plant's numpy right-hand side
 (:meth:`flatbrake.vehicle.quarter_car.QuarterCar.rhs`, the physics the simulator runs) as
@@ -6,7 +8,7 @@ a :class:`control.NonlinearIOSystem` on the states ``(vx, Omega, z)`` (optionall
 travelled distance ``x`` last), so python-control users simulate, linearise
 (:func:`control.linearize`) and interconnect our plant directly. With
 ``PlantSpec.tyre.kind = "lugre-ideal"`` it is the controller's own model
-(``Fb = Fn s0 z``, SPEC §4.1).
+(``Fb = Fn s0 z``, thesis §4; ``docs/flatness.md`` §1).
 
 Signals
 -------

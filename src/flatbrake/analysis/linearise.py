@@ -1,6 +1,7 @@
-r"""Jacobian linearisation of the rigid-wheel quarter car with the lumped LuGre tyre (SPEC §6, App. III).
+r"""Jacobian linearisation of the rigid-wheel quarter car with the lumped LuGre tyre (thesis §6, App. III).
 
-Plant (SPEC §3.1, §2.5), states :class:`LinState` ``(vx, Omega, z)``, input ``Mb``:
+Plant (thesis §2.5-2.6; ``docs/plants.md`` §1, ``docs/analysis.md`` §1), states
+:class:`LinState` ``(vx, Omega, z)``, input ``Mb``:
 
 .. math::
     m \dot v_x = -F_b - F_{res}(v_x),\qquad

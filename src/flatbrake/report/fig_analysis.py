@@ -26,7 +26,7 @@ __all__ = ["DEFAULT_ACTUATORS", "DEFAULT_GAIN", "fig_eigenvalues_vs_slip", "fig_
 #: Inner-loop gain of the closed-loop curves (N m s/rad); see ``docs/analysis.md``.
 DEFAULT_GAIN: float = 30.0
 
-#: Actuators whose upper gain limits :func:`fig_gain_limits` draws (SPEC §3.4 typical values).
+#: Actuators whose upper gain limits :func:`fig_gain_limits` draws (typical values of ``docs/plants.md`` §4).
 DEFAULT_ACTUATORS: Mapping[str, ActuatorParams] = {
     "EMB lag 7 ms": ActuatorParams(kind="lag", tau=0.007, delay=0.002),
     "hydraulic 15 Hz + 5 ms": ActuatorParams(kind="hydraulic", delay=0.005),

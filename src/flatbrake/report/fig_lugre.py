@@ -3,8 +3,8 @@
 Every function computes its data from :mod:`flatbrake.tyre.lugre_point`,
 :mod:`~flatbrake.tyre.lugre_distributed` and :mod:`~flatbrake.tyre.lugre_lumped` and returns
 a :class:`matplotlib.figure.Figure` made without pyplot (headless-safe; matplotlib is
-imported only when a figure is built). Defaults: set B of SPEC §2.5a and the wheel load
-:data:`FIG_FN`.
+imported only when a figure is built). Defaults: set B (``docs/tyre-lugre.md``,
+"Reference parameter sets") and the wheel load :data:`FIG_FN`.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def fig_lugre_steady_speeds(
     """Lumped LuGre steady state ``Fb/Fn`` against practical slip at several speeds, peaks marked.
 
     With set B and ``kappa = 1/L`` the peaks are about 1.12 at slip 0.26 (10 m/s), 1.05 at
-    0.22 (20 m/s), 1.00 at 0.21 (30 m/s) (SPEC §2.5a).
+    0.22 (20 m/s), 1.00 at 0.21 (30 m/s) (``docs/tyre-lugre.md``, "Reference parameter sets").
 
     Parameters
     ----------
