@@ -13,7 +13,7 @@ dimensionless shape
 so that :math:`F_b = \mu F_n\, \phi(\theta_x |\zeta_x|)\, \mathrm{sgn}\,\zeta_x` with
 :math:`\theta_x = 2 c_{px} a^2 / (3 \mu F_n)` (2.18).
 
-Sign convention (SPEC §1): forces are returned as the force *opposing* the slip, i.e.
+Sign convention (``docs/conventions.md``): forces are returned as the force *opposing* the slip, i.e.
 the brake force ``Fb = -Fx`` (positive while braking, ``zeta_x > 0``) and the lateral
 force ``Fs = -Fy`` (positive for positive lateral slip ``zeta_y``, as plotted in the
 thesis's Fig. 2.5). Slips are theoretical slips (2.7) unless a name says ``practical``.
@@ -58,14 +58,15 @@ __all__ = [
 
 @dataclass(frozen=True)
 class BrushParams(Params):
-    """Parameters of the brush tyre model (thesis §2.2, SPEC §2.1).
+    """Parameters of the brush tyre model (thesis §2.2, ``docs/tyre-brush-dahl.md``).
 
     The defaults describe a passenger-car tyre: contact length ``2a = 0.14 m`` and
     ``c_px = c_py = 1.0e7 N/m^2`` give the slip stiffness ``C = 2 c_px a^2 = 9.8e4 N``
     per unit slip (2.21), about 24.5 times a wheel load of 4000 N, and full sliding at
     ``zeta_x = 1/theta = 0.122`` for ``mu = 1`` and ``Fn = 4000 N``, which matches the
     scale of the thesis's Fig. 2.4 (saturation before ``zeta_x = 0.25``). For comparison,
-    the lumped LuGre set B of SPEC §2.5a has ``C = Fn sigma0/kappa = 1.8e5 N`` at 4000 N.
+    the lumped LuGre set B (``docs/tyre-lugre.md`` "Reference parameter sets") has
+    ``C = Fn sigma0/kappa = 1.8e5 N`` at 4000 N.
     These are representative values chosen for the examples, not a measured tyre.
     """
 

@@ -1,4 +1,4 @@
-r"""Dahl friction for a single bristle (thesis §2.3.1-§2.3.2, SPEC §2.2).
+r"""Dahl friction for a single bristle (thesis §2.3.1-§2.3.2, ``docs/tyre-brush-dahl.md``).
 
 Three equivalent forms of one law, with ``xr`` the relative displacement of the bristle
 base against the road and ``vr = dxr/dt``:

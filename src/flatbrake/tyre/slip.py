@@ -1,6 +1,6 @@
 """Slip kinematics of a rolling wheel (thesis §2.1, equations (2.2)-(2.11)).
 
-Sign convention (SPEC §1): ``vx > 0`` forward, ``Omega >= 0`` rolling forward, slip
+Sign convention (``docs/conventions.md``): ``vx > 0`` forward, ``Omega >= 0`` rolling forward, slip
 velocity ``vr = vx - re*Omega`` positive while braking. The practical slip
 ``kappa_x = vr/vx`` is 0 for free rolling and 1 for a locked wheel; the theoretical slip
 ``zeta_x = vr/vc`` uses the circumferential speed ``vc = re*Omega`` as reference and

@@ -248,7 +248,7 @@ def read_tir(path: str | Path) -> TirFile:
     return parse_tir(text, source=str(p))
 
 
-#: ``(section, key) -> RigidRingParams field`` for the rigid-ring belt (SPEC §3.2).
+#: ``(section, key) -> RigidRingParams field`` for the rigid-ring belt (thesis §2.6.1, ``docs/plants.md``).
 RIGID_RING_KEYS: Mapping[tuple[str, str], str] = MappingProxyType({
     ("INERTIA", "BELT_MASS"): "belt_mass",
     ("INERTIA", "BELT_IYY"): "belt_inertia",
