@@ -16,13 +16,12 @@ from flatbrake.tyre.fit import (
     FitTarget,
     burckhardt_target,
     csv_target,
-    curve_peak,
     fit_from_target,
     fit_lumped,
     load_lugre_toml,
-    lumped_peak,
 )
 from flatbrake.tyre.lugre import LUGRE_SET_B, LuGreParams, lumped_steady_force_per_load
+from flatbrake.tyre.lugre_lumped import lumped_peak
 
 TRUE = LUGRE_SET_B.replace(mu_c=0.7, mu_s=1.3, v_s=5.0, alpha=0.7, sigma0=250.0)
 
@@ -119,20 +118,16 @@ def test_bad_arguments() -> None:
         fit_lumped(synthetic(TRUE, (10.0,)), base=LUGRE_SET_B.replace(stiffness="constant"))
 
 
-def test_lumped_peak_of_set_b_matches_spec() -> None:
-    # SPEC §2.5a: 1.12 at 0.26 (10 m/s), 1.05 at 0.22 (20 m/s), 1.00 at 0.21 (30 m/s)
+def test_lumped_peak_of_set_b_matches_the_reference_set() -> None:
+    # docs/tyre-lugre.md "Reference parameter sets": 1.12 at 0.26 (10 m/s), 1.05 at 0.22
+    # (20 m/s), 1.00 at 0.21 (30 m/s)
     for v, (k, mu) in {10.0: (0.26, 1.12), 20.0: (0.22, 1.05), 30.0: (0.21, 1.00)}.items():
-        kp, mup = lumped_peak(LUGRE_SET_B, v)
+        peak = lumped_peak(LUGRE_SET_B, v, 1.0)
+        kp, mup = peak.slip, peak.mu
         assert kp == pytest.approx(k, abs=0.006) and mup == pytest.approx(mu, abs=0.006)
         h = 1e-5  # a stationary point
         f = LUGRE_SET_B.steady_force(np.array([kp - h, kp + h]), v, 1.0)
         assert abs(f[1] - f[0]) / (2 * h) < 1e-4
-
-
-def test_curve_peak() -> None:
-    k, m = curve_peak(lambda s: s / 0.2 * np.exp(1 - s / 0.2))
-    assert (k, m) == pytest.approx((0.2, 1.0), rel=1e-7)
-    assert curve_peak(lambda s: np.asarray(s)) == (1.0, 1.0)
 
 
 # -- CSV -------------------------------------------------------------------------------

@@ -49,8 +49,6 @@ def test_abs_power_fast_paths_equal_the_power_to_rounding(alpha: float) -> None:
 def test_stribeck_compiled_fast_path_matches_numpy() -> None:
     import numba
 
-    import flatbrake.vehicle.tyre_spec  # noqa: F401  - registers the LuGre laws with numba
-
     compiled = numba.njit(lambda v, a: stribeck(v, 0.8, 1.55, 6.57, a))
     for a in (0.5, 1.0, 0.8):
         for v in (-7.0, 0.0, 1e-6, 3.3, 40.0):
@@ -58,8 +56,8 @@ def test_stribeck_compiled_fast_path_matches_numpy() -> None:
             assert compiled(v, a) == pytest.approx(expected, rel=1e-15)
 
 
-def test_lumped_steady_formula_matches_spec_expression() -> None:
-    # Independent form: F/Fn = k / (k/g + (kappa/sigma0)(1-k)) + sigma2 k vx (SPEC §2.5).
+def test_lumped_steady_formula_matches_the_written_out_expression() -> None:
+    # Independent form: F/Fn = k / (k/g + (kappa/sigma0)(1-k)) + sigma2 k vx (thesis §2.5).
     k = np.linspace(0.01, 1.0, 50)
     for vx in (5.0, 20.0):
         g = B.stribeck(k * vx)

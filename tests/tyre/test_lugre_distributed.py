@@ -66,8 +66,8 @@ def test_shape_factor_limits() -> None:
     assert steady_shape_deficit(1e6, "parabolic") == pytest.approx(6e-6, rel=1e-5)
 
 
-def test_uniform_force_matches_spec_formula() -> None:
-    # SPEC §2.5a: F/Fn = g [1 - (Z/L)(1 - exp(-L/Z))] + sigma2 vr, Z = (1-k) g/(sigma0 k).
+def test_uniform_force_matches_the_closed_form() -> None:
+    # docs/tyre-lugre.md: F/Fn = g [1 - (Z/L)(1 - exp(-L/Z))] + sigma2 vr, Z = (1-k) g/(sigma0 k).
     k = np.linspace(0.005, 0.995, 60)
     vx = 12.0
     g = B.stribeck(k * vx)

@@ -1,4 +1,4 @@
-"""Lumped LuGre: steady state vs long transients, slip stiffness, peaks (SPEC §2.5a), kappa choice."""
+"""Lumped LuGre: steady state vs long transients, slip stiffness, peaks (docs/tyre-lugre.md), kappa choice."""
 
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ def test_slip_stiffness_matches_finite_difference(params: LuGreParams) -> None:
     slope = float(lumped_curve(params, k, vx, FN)) / (k / (1 - k))
     assert slope == pytest.approx(lumped_slip_stiffness(params, FN, vx), rel=1e-5)
     s0, _, _ = params.effective(FN)
-    assert lumped_slip_stiffness(params, FN, 0.0) == pytest.approx(FN * s0 / params.kappa)  # SPEC C_zeta
+    assert lumped_slip_stiffness(params, FN, 0.0) == pytest.approx(FN * s0 / params.kappa)  # thesis §2.5
 
 
 def test_bristle_steady_state_satisfies_both_equations() -> None:
@@ -86,8 +86,8 @@ def test_peak_matches_dense_grid() -> None:
 
 
 @pytest.mark.parametrize(("vx", "mu", "slip"), [(10.0, 1.12, 0.26), (20.0, 1.05, 0.22), (30.0, 1.00, 0.21)])
-def test_set_b_reproduces_spec_peaks(vx: float, mu: float, slip: float) -> None:
-    # SPEC §2.5a: set B, kappa = 1/L = 4 1/m.
+def test_set_b_reproduces_the_reference_peaks(vx: float, mu: float, slip: float) -> None:
+    # docs/tyre-lugre.md "Reference parameter sets": set B, kappa = 1/L = 4 1/m.
     peak = lumped_peak(B, vx, FN)
     assert peak.mu == pytest.approx(mu, abs=0.006)
     assert peak.slip == pytest.approx(slip, abs=0.006)

@@ -81,8 +81,8 @@ def test_peak_mu_burckhardt_matches_the_closed_form():
     assert TyreSpec(kind="burckhardt").peak_mu(b, FN) == pytest.approx(mu_star, rel=1e-9)
 
 
-def test_peak_mu_lugre_set_b_at_20_m_s_is_the_spec_value():
-    # SPEC §2.5a: set B peaks at about 1.05 at 20 m/s
+def test_peak_mu_lugre_set_b_at_20_m_s_is_the_reference_value():
+    # docs/tyre-lugre.md "Reference parameter sets": set B peaks at about 1.05 at 20 m/s
     assert TyreSpec().peak_mu(LUGRE_SET_B, FN) == pytest.approx(1.05, abs=0.01)
     # the ideal model has no sigma2 term: its peak is lower by about sigma2 vr
     assert TyreSpec(kind="lugre-ideal").peak_mu(LUGRE_SET_B, FN) < TyreSpec().peak_mu(LUGRE_SET_B, FN)

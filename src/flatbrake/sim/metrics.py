@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flatbrake.constants import KMH
-from flatbrake.tyre.lugre import LuGreParams, lumped_steady_force_per_load
+from flatbrake.tyre.lugre import LuGreParams
 from flatbrake.vehicle.params import QuarterCarParams, RoadParams
 
 if TYPE_CHECKING:
@@ -58,8 +58,6 @@ __all__ = [
 WINDOW_SPEED: float = 15.0 * KMH
 #: A wheel counts as locked when its circumferential speed re*Omega is below this (m/s).
 LOCK_SPEED: float = 0.1
-#: Slip grid on which the peak of a steady characteristic is searched (refined parabolically).
-_SLIP_GRID = np.linspace(0.0, 1.0, 2001)
 
 
 # -- helpers ---------------------------------------------------------------------------
@@ -265,13 +263,16 @@ def torque_smoothness(result: Any) -> tuple[float, float, int]:
 
 # -- physical limit --------------------------------------------------------------------
 def peak_mu(lugre: LuGreParams, vx: np.ndarray | float, fn: float, *, ideal: bool = False) -> tuple[Any, Any]:
-    """Peak of the lumped LuGre steady characteristic over practical slip at each speed.
+    """Peak of the steady characteristic over practical slip at each speed.
+
+    :meth:`~flatbrake.vehicle.tyre_spec.TyreSpec.steady_peak` (the one peak finder,
+    :func:`flatbrake.tyre.peak.steady_peak`) of the surface's tyre kind.
 
     Parameters
     ----------
     lugre : LuGreParams or a steady-curve surface
         Tyre parameters on the surface (``MuSlipTable``, Burckhardt or Magic Formula
-        surfaces are evaluated through :class:`~flatbrake.vehicle.tyre_spec.TyreSpec`).
+        surfaces are speed independent).
     vx : float or ndarray
         Speeds (m/s), > 0.
     fn : float
@@ -281,50 +282,15 @@ def peak_mu(lugre: LuGreParams, vx: np.ndarray | float, fn: float, *, ideal: boo
 
     Returns
     -------
-    mu_peak, slip_peak : ndarray
-        Peak force per unit load (-) and the practical slip where it occurs (-), refined
-        by a parabola through the best grid point and its neighbours.
+    mu_peak, slip_peak : float or ndarray
+        Peak force per unit load (-) and the practical slip where it occurs (-).
     """
-    v = np.atleast_1d(np.asarray(vx, dtype=float))
-    k = _SLIP_GRID[:, None]
-    if isinstance(lugre, LuGreParams):
-        s0, _, s2 = lugre.effective(fn)
-        s2 = 0.0 if ideal else s2
-        f = lumped_steady_force_per_load(k, v[None, :], s0, s2, lugre.kappa, lugre.mu_c, lugre.mu_s,
-                                         lugre.v_s, lugre.alpha)
-    else:  # a steady-state curve (table, Burckhardt, Magic Formula): speed independent
-        from flatbrake.vehicle.tyre_spec import TyreSpec
+    from flatbrake.vehicle.tyre_spec import TyreSpec, surface_tyre_kind
 
-        curve = TyreSpec(kind=_curve_kind(lugre)).steady_mu(lugre, _SLIP_GRID, 20.0, fn)
-        f = np.repeat(np.asarray(curve, dtype=float)[:, None], v.size, axis=1)
-    i = np.argmax(f, axis=0)
-    cols = np.arange(v.size)
-    inner = (i > 0) & (i < k.size - 1)
-    il, ir = np.clip(i - 1, 0, k.size - 1), np.clip(i + 1, 0, k.size - 1)
-    fl, fc, fr = f[il, cols], f[i, cols], f[ir, cols]
-    den = fl - 2.0 * fc + fr
-    ok = inner & (den < 0.0)
-    shift = np.where(ok, 0.5 * (fl - fr) / np.where(ok, den, -1.0), 0.0)
-    h = _SLIP_GRID[1] - _SLIP_GRID[0]
-    mu = np.where(ok, fc - 0.25 * (fl - fr) * shift, fc)
-    kp = _SLIP_GRID[i] + shift * h
+    peak = TyreSpec(kind=surface_tyre_kind(lugre, ideal=ideal)).steady_peak(lugre, fn, vx)
     if np.ndim(vx) == 0:
-        return float(mu[0]), float(kp[0])
-    return mu, kp
-
-
-def _curve_kind(surface: Any) -> str:
-    """Tyre kind of a non-LuGre surface parameter object."""
-    from flatbrake.tyre.table import MuSlipTable
-    from flatbrake.vehicle.tyre_spec import MagicFormulaSurface
-
-    if isinstance(surface, MuSlipTable):
-        return "table"
-    if isinstance(surface, MagicFormulaSurface):
-        return "magic-formula"
-    if all(hasattr(surface, a) for a in ("c1", "c2", "c3")):
-        return "burckhardt"
-    raise TypeError(f"no steady-state characteristic for surface type {type(surface).__name__}")
+        return float(peak.mu[0]), float(peak.slip[0])
+    return peak.mu, peak.slip
 
 
 def _max_decel(v: np.ndarray, lugre: LuGreParams, car: QuarterCarParams, ideal: bool) -> np.ndarray:

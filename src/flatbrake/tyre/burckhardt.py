@@ -2,9 +2,12 @@ r"""Burckhardt's empirical friction-slip curve and its standard road surfaces.
 
 .. math:: \mu(k) = c_1 \left(1 - e^{-c_2 k}\right) - c_3 k, \qquad 0 \le k \le 1
 
-with the practical slip ``k = kappa_x`` (SPEC §1). The curve is speed independent.
+with the practical slip ``k = kappa_x`` (``docs/conventions.md``). The curve is speed
+independent. :func:`burckhardt_mu_odd` is the one implementation of the law (scalars in
+the compiled plant, arrays for plots and fits); :func:`burckhardt_mu` takes the
+coefficients as a :class:`BurckhardtParams`.
 
-Coefficients (SPEC §2.6) are the table of M. Burckhardt, *Fahrwerktechnik:
+Coefficients (``docs/tyre-empirical.md``) are the table of M. Burckhardt, *Fahrwerktechnik:
 Radschlupf-Regelsysteme*, Vogel, Würzburg 1993, as reproduced in U. Kiencke and
 L. Nielsen, *Automotive Control Systems*, Springer 2000/2005. The primary book was not
 available to check; the values agree with independent public reproductions that cite
@@ -28,6 +31,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike
 
 from flatbrake.errors import ParameterError
@@ -40,6 +44,7 @@ __all__ = [
     "burckhardt_curve",
     "burckhardt_has_interior_peak",
     "burckhardt_mu",
+    "burckhardt_mu_odd",
     "burckhardt_peak",
     "burckhardt_peak_slip",
     "burckhardt_slip_stiffness",
@@ -89,6 +94,19 @@ def burckhardt_surface(name: str) -> BurckhardtParams:
         raise ParameterError(f"surface = {name!r} is not a Burckhardt surface; known: {known}") from None
 
 
+@register_jitable
+def burckhardt_mu_odd(slip: Any, c1: float, c2: float, c3: float) -> Any:
+    r"""Burckhardt's curve continued as an odd function, :math:`\mathrm{sgn}(s)\,\mu(|s|)`.
+
+    .. math:: \mu(s) = \mathrm{sgn}(s)\left[c_1(1 - e^{-c_2|s|}) - c_3|s|\right]
+
+    ``1 - e^{-x}`` is evaluated as ``-expm1(-x)``, which keeps full precision at tiny
+    slips where the difference cancels. Scalars (also in compiled code) or arrays.
+    """
+    a = np.abs(slip)
+    return np.sign(slip) * (c1 * -np.expm1(-c2 * a) - c3 * a)
+
+
 def burckhardt_mu(slip: ArrayLike, p: BurckhardtParams) -> Any:
     r"""Friction coefficient :math:`\mu(k) = c_1(1-e^{-c_2 |k|}) - c_3 |k|`, odd in ``k``.
 
@@ -105,10 +123,7 @@ def burckhardt_mu(slip: ArrayLike, p: BurckhardtParams) -> Any:
     float or ndarray
         ``mu = Fb/Fn`` (-), positive while braking.
     """
-    k = np.asarray(slip, dtype=float)
-    a = np.abs(k)
-    # -expm1 keeps full precision at tiny slips, where 1 - exp() cancels.
-    return np.sign(k) * (p.c1 * -np.expm1(-p.c2 * a) - p.c3 * a)
+    return burckhardt_mu_odd(np.asarray(slip, dtype=float), p.c1, p.c2, p.c3)
 
 
 def burckhardt_curve(p: BurckhardtParams, practical_slip: ArrayLike, fn: float) -> Any:

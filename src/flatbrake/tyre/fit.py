@@ -1,4 +1,4 @@
-r"""Lumped LuGre parameters from a stationary characteristic (thesis §2.5.5, SPEC §2.5).
+r"""Lumped LuGre parameters from a stationary characteristic (thesis §2.5.5, ``docs/tyre-lugre.md``).
 
 The steady state of the lumped LuGre tyre at practical slip ``k`` and speed ``vx`` is
 
@@ -40,11 +40,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares, minimize_scalar
+from scipy.optimize import least_squares
 
 from flatbrake.errors import FitError, ParameterError, ScenarioError
 from flatbrake.params import Params, choice, param
 from flatbrake.tyre.lugre import LUGRE_SET_B, LuGreParams, lumped_steady_force_per_load
+from flatbrake.tyre.lugre_lumped import lumped_peak
+from flatbrake.tyre.peak import steady_peak
 
 __all__ = [
     "DEFAULT_FIT_SPEEDS",
@@ -54,11 +56,9 @@ __all__ = [
     "SpeedPeak",
     "burckhardt_target",
     "csv_target",
-    "curve_peak",
     "fit_from_target",
     "fit_lumped",
     "load_lugre_toml",
-    "lumped_peak",
     "magic_formula_target",
 ]
 
@@ -122,7 +122,8 @@ class FitTarget:
         for data.
     peak : (float, float) or None
         ``(slip, mu)`` of the curve's peak when known in closed form; else it is searched
-        on ``curve`` (or taken as the largest data point per speed).
+        on ``curve`` with :func:`~flatbrake.tyre.peak.steady_peak` (or taken as the largest
+        data point per speed).
     """
 
     name: str
@@ -219,7 +220,7 @@ class FitResult:
         """
         from flatbrake.io.toml_write import format_key, format_value
 
-        head = ["# flatbrake: lumped LuGre parameters fitted to a stationary characteristic (SPEC 2.5.5)"]
+        head = ["# flatbrake: lumped LuGre parameters fitted to a stationary characteristic (thesis 2.5.5)"]
         head += [f"# {line}" for line in self.summary_lines()]
         body = ["[tyre]"] + [f"{format_key(k)} = {format_value(v)}" for k, v in self.params.to_dict().items()]
         return "\n".join(head + body) + "\n"
@@ -256,31 +257,6 @@ def load_lugre_toml(path: str | Path) -> LuGreParams:
                 raise ScenarioError(f"{p}: [{table}] must be a table of LuGre parameters")
             return LuGreParams.from_dict(data[table], where=f"{p.name}:{table}")
     return LuGreParams.from_dict(data, where=p.name)
-
-
-# -- peaks ----------------------------------------------------------------------------
-def curve_peak(mu: Callable[[np.ndarray], Any], *, slip_max: float = 1.0,
-               n: int = 1001) -> tuple[float, float]:
-    """``(slip, mu)`` of the largest value of ``mu(slip)`` on ``[0, slip_max]``.
-
-    A grid search followed by a bounded scalar refinement around the best grid point; at
-    an end point (monotone curve) the end point is returned.
-    """
-    k = np.linspace(0.0, slip_max, n)
-    m = np.asarray(mu(k), dtype=float)
-    i = int(np.argmax(m))
-    if i == n - 1 or i == 0:
-        return float(k[i]), float(m[i])
-    res = minimize_scalar(lambda s: -float(mu(np.asarray(s))), bounds=(k[i - 1], k[i + 1]),
-                          method="bounded", options={"xatol": 1e-9})
-    if -res.fun >= m[i]:
-        return float(res.x), float(-res.fun)
-    return float(k[i]), float(m[i])
-
-
-def lumped_peak(p: LuGreParams, vx: float) -> tuple[float, float]:
-    """``(slip, mu)`` of the steady-state friction peak of the lumped LuGre tyre at ``vx``."""
-    return curve_peak(lambda k: _steady_mu(p, k, vx))
 
 
 def _steady_mu(p: LuGreParams, slip: Any, vx: Any) -> Any:
@@ -558,11 +534,13 @@ def _build_params(base: LuGreParams, v: dict[str, float], opt: FitOptions) -> Lu
 
 
 def _speed_peak(t: FitTarget, p: LuGreParams, vx: float) -> SpeedPeak:
-    fitted = lumped_peak(p, vx)
+    peak = lumped_peak(p, vx, 1.0)
+    fitted = (peak.slip, peak.mu)
     if t.peak is not None:
         target = t.peak
     elif t.curve is not None:
-        target = curve_peak(t.curve)
+        curve = steady_peak(t.curve)
+        target = (curve.slip, curve.mu)
     else:
         at = t.vx == vx
         i = int(np.argmax(t.mu[at]))

@@ -1,19 +1,28 @@
 """LuGre friction: parameters, Stribeck function and the lumped tyre model's core laws.
 
-These are the small pure formulas that every other part builds on (the distributed
-model, the fit, the plants' compiled right-hand sides, the flatness inverse). Each is
-written with ``numpy`` operations only, so the same function evaluates arrays for plots
-and scalars inside ``numba``-compiled kernels (``numba.njit(func)``).
+These are the small pure formulas that every other part builds on (the point,
+distributed and lumped models, the fit, the plants' compiled right-hand sides, the
+flatness inverse). The laws used by the compiled simulator (:func:`abs_power`,
+:func:`stribeck`, :func:`stribeck_of_power`, :func:`lumped_zdot`,
+:func:`lugre_force_per_load`) carry ``numba.extending.register_jitable``: written with
+``numpy`` operations only, the same function evaluates arrays for plots and scalars
+inside ``numba``-compiled kernels.
 
-Sign convention (SPEC §1): ``vr = vx - vc`` is the slip velocity, positive while braking;
-the returned force is the brake force ``Fb`` (positive while braking), per unit normal
-load where the name says ``_per_load``.
+Sign convention (``docs/conventions.md``): ``vr = vx - vc`` is the slip velocity,
+positive while braking; the returned force is the brake force ``Fb`` (positive while
+braking), per unit normal load where the name says ``_per_load``.
 
-Stiffness variants (SPEC §2.5.1/§2.5.2): with load-proportional stiffness the bristle
-force is ``Fn sigma0 z``; with constant shear stiffness it is ``c_x0 z``. Both reduce to
-the same formulas with an *effective normalised stiffness* ``s0 = sigma0`` or
-``s0 = c_x0 / Fn`` (see :meth:`LuGreParams.effective`), which is what the core functions
-take.
+Stiffness variants (thesis §2.5.1/§2.5.2, ``docs/tyre-lugre.md``): with load-proportional
+stiffness the bristle force is ``Fn sigma0 z``; with constant shear stiffness it is
+``c_x0 z``. Both reduce to the same formulas with an *effective normalised stiffness*
+``s0 = sigma0`` or ``s0 = c_x0 / Fn`` (see :meth:`LuGreParams.effective`), which is what
+the core functions take.
+
+The steady state of the lumped model (:func:`lumped_steady_deformation`, both Stribeck
+arguments) lives here as well, so that :meth:`LuGreParams.steady_force` needs no model
+module: :mod:`~flatbrake.tyre.lugre_point`, :mod:`~flatbrake.tyre.lugre_distributed` and
+:mod:`~flatbrake.tyre.lugre_lumped` build on this module and never on each other's
+private names.
 """
 
 from __future__ import annotations
@@ -24,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike
 
 from flatbrake.errors import FlatbrakeError, ParameterError
@@ -39,14 +49,19 @@ __all__ = [
     "as_signal",
     "bristle_sliding_speed",
     "bristle_uniqueness_margin",
+    "check_positive",
     "deformation_rate",
+    "integrate_segments",
     "lugre_force_per_load",
+    "lumped_steady_deformation",
     "lumped_steady_force_per_load",
     "lumped_steady_z",
     "lumped_zdot",
     "sampled_signal",
     "scale_surface",
     "stribeck",
+    "stribeck_of_power",
+    "time_grid",
 ]
 
 
@@ -54,8 +69,9 @@ __all__ = [
 class LuGreParams(Params):
     """Parameters of the LuGre friction/tyre models (point, distributed, lumped).
 
-    Defaults are set B of SPEC §2.5a (Canudas de Wit, Tsiotras, Velenis, Basset,
-    Gissinger 2003, fitted to a Magic Formula curve), with ``kappa = 1/L``.
+    Defaults are set B (Canudas de Wit, Tsiotras, Velenis, Basset, Gissinger 2003, fitted
+    to a Magic Formula curve; thesis §2.5, ``docs/tyre-lugre.md`` "Reference parameter
+    sets"), with ``kappa = 1/L``.
     """
 
     label = "lugre"
@@ -80,7 +96,7 @@ class LuGreParams(Params):
                         doc="constant viscous friction (used when stiffness='constant')")
     sliding_speed: str = choice(
         "slip", ("slip", "bristle"),
-        doc="speed in the Stribeck function: 'slip' g(vr) (SPEC §2.3); 'bristle' g(vr - Dz/Dt), "
+        doc="speed in the Stribeck function: 'slip' g(vr) (thesis §2.3); 'bristle' g(vr - Dz/Dt), "
             "the bristle-tip sliding speed of thesis §2.3.4 (see docs/tyre-lugre.md)")
 
     def check(self) -> None:
@@ -115,26 +131,29 @@ class LuGreParams(Params):
         :func:`lumped_steady_force_per_load` times ``fn``.
         """
         if self.sliding_speed == "bristle":
-            from flatbrake.tyre.lugre_lumped import lumped_curve
-
-            return lumped_curve(self, slip, vx, fn)
+            k = np.asarray(slip, dtype=float)
+            s0, _, s2 = self.effective(fn)
+            return fn * (s0 * lumped_steady_deformation(self, k, vx, fn) + s2 * k * vx)
         s0, _, s2 = self.effective(fn)
         return fn * lumped_steady_force_per_load(
             slip, vx, s0, s2, self.kappa, self.mu_c, self.mu_s, self.v_s, self.alpha
         )
 
 
-#: Set A, "nominal" (Canudas de Wit & Tsiotras 1999; SPEC §2.5a). kappa from L is set by
-#: the slip-stiffness match of §2.5.4; here the large-slip value 1/L is used.
+#: Set A, "nominal" (Canudas de Wit & Tsiotras 1999; ``docs/tyre-lugre.md`` "Reference
+#: parameter sets"). kappa from L is set by the slip-stiffness match of thesis §2.5.4;
+#: here the large-slip value 1/L is used.
 LUGRE_SET_A = LuGreParams(
     sigma0=40.0, sigma1=4.9487, sigma2=0.0018, mu_c=0.5, mu_s=0.9, v_s=12.5, alpha=0.5,
     kappa=4.0, length=0.25,
 )
 
-#: Set B, fitted to a Magic Formula curve (Canudas de Wit et al. 2003; SPEC §2.5a).
+#: Set B, fitted to a Magic Formula curve (Canudas de Wit et al. 2003; ``docs/tyre-lugre.md``
+#: "Reference parameter sets").
 LUGRE_SET_B = LuGreParams()
 
 
+@register_jitable
 def stribeck(vs: ArrayLike, mu_c: float, mu_s: float, v_s: float, alpha: float) -> Any:
     r"""Stribeck friction curve.
 
@@ -151,9 +170,20 @@ def stribeck(vs: ArrayLike, mu_c: float, mu_s: float, v_s: float, alpha: float) 
     alpha : float
         Stribeck exponent (-), > 0.
     """
-    return mu_c + (mu_s - mu_c) * np.exp(-abs_power(vs / v_s, alpha))
+    return stribeck_of_power(abs_power(vs / v_s, alpha), mu_c, mu_s)
 
 
+@register_jitable
+def stribeck_of_power(u: Any, mu_c: float, mu_s: float) -> Any:
+    r"""Stribeck curve in terms of :math:`u = |v/v_s|^\alpha`: :math:`\mu_c + (\mu_s - \mu_c) e^{-u}`.
+
+    For callers that need ``u`` themselves (the contact Jacobian); :func:`stribeck` is
+    ``stribeck_of_power(abs_power(v / v_s, alpha), mu_c, mu_s)``.
+    """
+    return mu_c + (mu_s - mu_c) * np.exp(-u)
+
+
+@register_jitable
 def abs_power(u: Any, alpha: float) -> Any:
     r""":math:`|u|^\alpha` (-), with exact fast paths for the common exponents.
 
@@ -169,6 +199,7 @@ def abs_power(u: Any, alpha: float) -> Any:
     return np.abs(u) ** alpha
 
 
+@register_jitable
 def lumped_zdot(z: Any, vr: Any, vc: Any, s0: float, kappa: float, g: Any) -> Any:
     r"""Time derivative of the lumped LuGre deformation (m/s).
 
@@ -190,6 +221,7 @@ def lumped_zdot(z: Any, vr: Any, vc: Any, s0: float, kappa: float, g: Any) -> An
     return vr - s0 * np.abs(vr) * z / g - kappa * np.abs(vc) * z
 
 
+@register_jitable
 def lugre_force_per_load(z: Any, zdot: Any, vr: Any, s0: float, s1: float, s2: float) -> Any:
     r"""LuGre friction force per unit normal load, :math:`\sigma_0 z + \sigma_1 \dot z + \sigma_2 v_r`."""
     return s0 * z + s1 * zdot + s2 * vr
@@ -317,7 +349,8 @@ def bristle_sliding_speed(z: Any, vr: Any, s0: Any, params: LuGreParams) -> Any:
 def deformation_rate(z: Any, vr: Any, s0: Any, params: LuGreParams) -> Any:
     r"""Rate of deformation of one bristle, :math:`Dz/Dt = v_r - \sigma_0 |v_r| z / g(v_s)` (m/s).
 
-    This is the point LuGre law (SPEC §2.3). The tyre models subtract the convection:
+    This is the point LuGre law (thesis §2.3, ``docs/tyre-lugre.md``). The tyre models
+    subtract the convection:
     lumped ``dz/dt = Dz/Dt - kappa |vc| z``, distributed ``dz/dt = Dz/Dt - |vc| dz/dxi``.
     The Stribeck argument ``v_s`` is ``vr`` (``params.sliding_speed == 'slip'``) or the
     bristle-tip speed of :func:`bristle_sliding_speed` (``'bristle'``), in which case
@@ -339,13 +372,80 @@ def deformation_rate(z: Any, vr: Any, s0: Any, params: LuGreParams) -> Any:
     return vr - bristle_sliding_speed(z, vr, s0, params)
 
 
+# -- steady state of the lumped model (both Stribeck arguments) ---------------------------
+
+
+def check_positive(name: str, value: float, unit: str) -> None:
+    """Raise :class:`ParameterError` unless ``value`` is a finite number > 0 (message: name, unit)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) \
+            or value <= 0.0:
+        raise ParameterError(f"{name} = {value!r} {unit} is outside the allowed range (0, inf)")
+
+
+def _bristle_tip_steady(vr: np.ndarray, vc: np.ndarray, s0: float, params: LuGreParams) -> np.ndarray:
+    r"""Steady tip speed :math:`w \in [0, |v_r|]` with the Stribeck function at the bristle-tip speed.
+
+    In steady state ``Dz/Dt = kappa |vc| z`` so ``w = |vr| - kappa|vc||z|`` and
+    ``w g(w) = sigma0 |vr| |z|``; eliminating ``z``:
+    :math:`q(w) = \kappa|v_c|\, w g(w) + \sigma_0 |v_r| (w - |v_r|) = 0`, increasing in ``w``.
+    """
+    a = params.kappa * np.abs(vc)
+    b = s0 * np.abs(vr)
+    top = np.abs(vr)
+    lo = np.zeros_like(top)
+    hi = top.copy()
+    w = 0.5 * top
+    drop = params.mu_s - params.mu_c
+    for _ in range(100):
+        x = (w / params.v_s) ** params.alpha
+        e = np.exp(-x)
+        g = params.mu_c + drop * e
+        q = a * w * g + b * (w - top)
+        dq = a * (g - drop * params.alpha * x * e) + b
+        hi = np.where(q > 0.0, w, hi)
+        lo = np.where(q <= 0.0, w, lo)
+        safe = np.where(dq > 0.0, dq, 1.0)
+        new = np.where(dq > 0.0, w - q / safe, 0.5 * (lo + hi))
+        new = np.where((new < lo) | (new > hi), 0.5 * (lo + hi), new)
+        done = np.all(np.abs(new - w) <= 1e-15 * np.abs(new) + 1e-300)
+        w = new
+        if done:
+            break
+    return w
+
+
+def lumped_steady_deformation(params: LuGreParams, slip: ArrayLike, vx: float, fn: float) -> Any:
+    r"""Steady deformation :math:`z_{ss}` (m) of the lumped model at practical slip and speed.
+
+    Both Stribeck arguments (:attr:`LuGreParams.sliding_speed`):
+
+    ``'slip'``: :math:`z_{ss} = v_r/(\sigma_0|v_r|/g(v_r) + \kappa|v_c|)`. ``'bristle'``:
+    :math:`z_{ss} = \operatorname{sgn}(v_r)\, w g(w)/(\sigma_0|v_r|)` with the steady tip
+    speed ``w`` of the implicit equation (see ``docs/tyre-lugre.md``).
+    """
+    check_positive("vx", vx, "m/s")
+    check_positive("fn", fn, "N")
+    k = np.asarray(slip, dtype=float)
+    s0, _, s2 = params.effective(fn)
+    vr = k * vx
+    vc = vx - vr
+    if params.sliding_speed == "slip":
+        return (lumped_steady_force_per_load(k, vx, s0, s2, params.kappa, params.mu_c, params.mu_s,
+                                             params.v_s, params.alpha) - s2 * vr) / s0
+    flat_vr, flat_vc = np.atleast_1d(vr).ravel(), np.atleast_1d(vc).ravel()
+    w = _bristle_tip_steady(flat_vr, flat_vc, s0, params)
+    den = s0 * np.abs(flat_vr)
+    z = np.where(den > 0.0, np.sign(flat_vr) * w * params.stribeck(w) / np.where(den > 0.0, den, 1.0), 0.0)
+    return z.reshape(k.shape) if k.ndim else float(z[0])
+
+
 # -- road surfaces --------------------------------------------------------------------------
 
 
 def scale_surface(params: LuGreParams, factor: float) -> LuGreParams:
     r"""Scale the Stribeck curve for another road surface, :math:`g \to g/\theta`, ``factor = 1/theta``.
 
-    Multiplies ``mu_c`` and ``mu_s`` by ``factor`` (SPEC §2.5a; Canudas de Wit et al. 2003
+    Multiplies ``mu_c`` and ``mu_s`` by ``factor`` (``docs/tyre-lugre.md``; Canudas de Wit et al. 2003
     put :math:`\theta` in front of :math:`\sigma_0|v_r|/g` in the state equation, which is
     the same thing). Typical ``factor``: 1 dry, 0.6-0.7 wet, 0.3 snow, 0.1 ice. The sliding
     limit ``g/sigma0`` and the peak force scale with it, but the small-slip stiffness
@@ -402,7 +502,8 @@ def sampled_signal(t: ArrayLike, values: ArrayLike) -> Callable[[float], float]:
 class Kinematics:
     """Prescribed wheel-centre speed ``vx(t)`` and circumferential speed ``vc(t) = re Omega(t)``.
 
-    Build with one of the constructors; the slip velocity is ``vr = vx - vc`` (SPEC §1).
+    Build with one of the constructors; the slip velocity is ``vr = vx - vc``
+    (``docs/conventions.md``).
 
     Attributes
     ----------
@@ -447,14 +548,15 @@ class Kinematics:
         return self.vx(t) - self.vc(t)
 
 
-def _time_grid(t_eval: ArrayLike) -> np.ndarray:
+def time_grid(t_eval: ArrayLike) -> np.ndarray:
+    """``t_eval`` as a float array; :class:`ParameterError` unless 1-D, finite, increasing, >= 2 times."""
     t = np.asarray(t_eval, dtype=float)
     if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
         raise ParameterError("t_eval must be a 1-D, finite, strictly increasing array of >= 2 times (s)")
     return t
 
 
-def _integrate_segments(
+def integrate_segments(
     rhs: Callable[[float, np.ndarray], np.ndarray], t_eval: np.ndarray, y0: np.ndarray,
     breakpoints: Sequence[float], **solver: Any,
 ) -> np.ndarray:

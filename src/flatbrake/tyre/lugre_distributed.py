@@ -1,4 +1,4 @@
-r"""Distributed LuGre tyre (thesis §2.4, SPEC §2.4): a brush of LuGre bristles.
+r"""Distributed LuGre tyre (thesis §2.4, ``docs/tyre-lugre.md``): a brush of LuGre bristles.
 
 Deformation field :math:`z(\xi, t)` over the contact :math:`\xi \in [0, L]`, leading edge
 at 0, bristles convected at the rolling speed:
@@ -43,17 +43,21 @@ from flatbrake.errors import FlatbrakeError, ParameterError
 from flatbrake.tyre.lugre import (
     Kinematics,
     LuGreParams,
-    _integrate_segments,
-    _time_grid,
     bristle_sliding_speed,
+    check_positive,
     deformation_rate,
+    integrate_segments,
+    time_grid,
 )
+from flatbrake.tyre.peak import steady_peak
 
 __all__ = [
     "LOADS",
     "ContactGrid",
     "DistributedResponse",
+    "check_load_kind",
     "contact_grid",
+    "contact_number",
     "distributed_curve",
     "distributed_peak",
     "distributed_slip_stiffness",
@@ -77,15 +81,10 @@ _SERIES_TERMS = 40
 _HYP_SERIES_ABOVE = 30.0  # beta above which 2F1(1,2;2+beta;u) is summed directly
 
 
-def _check_load_kind(load: str) -> None:
+def check_load_kind(load: str) -> None:
+    """Raise :class:`ParameterError` unless ``load`` is one of :data:`LOADS`."""
     if load not in LOADS:
         raise ParameterError(f"load = {load!r} is not one of: {', '.join(LOADS)}")
-
-
-def _check_positive(name: str, value: float, unit: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) \
-            or value <= 0.0:
-        raise ParameterError(f"{name} = {value!r} {unit} is outside the allowed range (0, inf)")
 
 
 def _constant_parabolic(params: LuGreParams, load: str) -> bool:
@@ -99,7 +98,7 @@ def load_density(xi: ArrayLike, length: float, fn: float, load: str) -> Any:
     Uniform :math:`F_n/L`; parabolic :math:`6 F_n/L\, u(1-u)`, :math:`u = \xi/L`. Both
     integrate to ``fn``.
     """
-    _check_load_kind(load)
+    check_load_kind(load)
     u = np.asarray(xi, dtype=float) / length
     inside = (u >= 0.0) & (u <= 1.0)
     if load == "uniform":
@@ -110,7 +109,7 @@ def load_density(xi: ArrayLike, length: float, fn: float, load: str) -> Any:
 # -- closed-form steady states ------------------------------------------------------------
 
 
-def _lam(vr: Any, vc: Any, s0: float, g: Any, length: float) -> Any:
+def contact_number(vr: Any, vc: Any, s0: float, g: Any, length: float) -> Any:
     r"""Contact number :math:`\lambda = L\sigma_0|v_r|/(g|v_c|)` (inf for a locked wheel, 0 at no slip)."""
     num = length * s0 * np.abs(vr)
     den = g * np.abs(vc)
@@ -235,7 +234,7 @@ def steady_shape(lam: ArrayLike, load: str = "uniform", stiffness: str = "load")
     stiffness : {'load', 'constant'}
         Stiffness variant (matters only for parabolic load).
     """
-    _check_load_kind(load)
+    check_load_kind(load)
     lam = np.asarray(lam, dtype=float)
     flat = np.atleast_1d(lam).astype(float)
     if load == "uniform":
@@ -254,7 +253,7 @@ def steady_shape_deficit(lam: ArrayLike, load: str = "uniform", stiffness: str =
     :math:`I = \int_0^1 u(1-u)e^{-\lambda u}du` (-> :math:`6/\lambda`). Used for the
     equivalent lumped convection :math:`\kappa L = \lambda(1-\Phi)/\Phi`.
     """
-    _check_load_kind(load)
+    check_load_kind(load)
     lam = np.asarray(lam, dtype=float)
     flat = np.atleast_1d(lam).astype(float)
     finite = np.isfinite(flat)
@@ -284,7 +283,7 @@ def sliding_limit(params: LuGreParams, xi: ArrayLike, vr: float, fn: float, load
     ``g/sigma0`` everywhere for load-proportional stiffness or uniform load; the parabola
     :math:`g f_n(\xi) L / c_{x0}` for constant shear stiffness under parabolic load.
     """
-    _check_load_kind(load)
+    check_load_kind(load)
     s0, _, _ = params.effective(fn)
     u = np.asarray(xi, dtype=float) / params.length
     zs = np.sign(vr) * params.stribeck(vr) / s0
@@ -325,9 +324,9 @@ def distributed_steady_profile(
     load : {'uniform', 'parabolic'}
         Normal-load distribution.
     """
-    _check_load_kind(load)
-    _check_positive("vx", vx, "m/s")
-    _check_positive("fn", fn, "N")
+    check_load_kind(load)
+    check_positive("vx", vx, "m/s")
+    check_positive("fn", fn, "N")
     xi_arr = np.asarray(xi, dtype=float)
     length = params.length
     if np.any((xi_arr < 0.0) | (xi_arr > length)):
@@ -339,7 +338,7 @@ def distributed_steady_profile(
     if params.sliding_speed == "bristle":
         z, _ = _bristle_steady(params, xi_arr.ravel(), vr, vc, s0, load)
         return z.reshape(xi_arr.shape)
-    lam = float(_lam(vr, vc, s0, g, length))
+    lam = float(contact_number(vr, vc, s0, g, length))
     u = xi_arr / length
     zs = np.sign(vr) * g / s0
     if _constant_parabolic(params, load):
@@ -409,11 +408,11 @@ def distributed_steady_force_per_load(
 
     (``sliding_speed = 'slip'``; with ``'bristle'`` the profile ODE is integrated for each
     slip). Uniform load: :math:`F/F_n = g[1 - (Z/L)(1 - e^{-L/Z})] + \sigma_2 v_r`
-    (SPEC §2.5a).
+    (``docs/tyre-lugre.md``).
     """
-    _check_load_kind(load)
-    _check_positive("vx", vx, "m/s")
-    _check_positive("fn", fn, "N")
+    check_load_kind(load)
+    check_positive("vx", vx, "m/s")
+    check_positive("fn", fn, "N")
     k = np.asarray(slip, dtype=float)
     s0, _, s2 = params.effective(fn)
     vr = k * vx
@@ -427,7 +426,7 @@ def distributed_steady_force_per_load(
             _, integral = _bristle_steady(params, np.array([0.0]), vri, vx - vri, s0, load)
             out[i] = integral + s2 * vri
         return out.reshape(k.shape) if k.ndim else float(out[0])
-    lam = _lam(vr, vc, s0, g, params.length)
+    lam = contact_number(vr, vc, s0, g, params.length)
     return np.sign(vr) * g * steady_shape(lam, load, params.stiffness) + s2 * vr
 
 
@@ -461,7 +460,7 @@ def distributed_slip_stiffness(params: LuGreParams, fn: float, vx: float) -> flo
     :math:`c_{x0} L \zeta/2` with constant stiffness), plus the viscous part:
     :math:`C = F_n(\sigma_0 L/2 + \sigma_2 v_x)`. Pass ``vx = 0`` to drop the viscous part.
     """
-    _check_positive("fn", fn, "N")
+    check_positive("fn", fn, "N")
     s0, _, s2 = params.effective(fn)
     return fn * (0.5 * s0 * params.length + s2 * vx)
 
@@ -469,10 +468,8 @@ def distributed_slip_stiffness(params: LuGreParams, fn: float, vx: float) -> flo
 def distributed_peak(
     params: LuGreParams, vx: float, fn: float, load: str = "uniform",
 ) -> tuple[float, float]:
-    """Peak ``(slip, mu)`` of the steady distributed characteristic at speed ``vx`` (grid + bounded Brent)."""
-    from flatbrake.tyre.lugre_lumped import _curve_peak
-
-    peak = _curve_peak(lambda k: distributed_steady_force_per_load(params, k, vx, fn, load))
+    """Peak ``(slip, mu)`` of the steady distributed characteristic at ``vx`` (``steady_peak``)."""
+    peak = steady_peak(lambda k: distributed_steady_force_per_load(params, k, vx, fn, load))
     return peak.slip, peak.mu
 
 
@@ -514,7 +511,7 @@ class ContactGrid:
 
 def contact_grid(params: LuGreParams, n_cells: int, load: str = "uniform") -> ContactGrid:
     """Uniform grid of ``n_cells`` cells over ``[0, L]`` with exact cell load shares."""
-    _check_load_kind(load)
+    check_load_kind(load)
     if isinstance(n_cells, bool) or not isinstance(n_cells, int) or n_cells < 2:
         raise ParameterError(f"n_cells = {n_cells!r} is outside the allowed range [2, inf) (whole number)")
     edges = np.linspace(0.0, params.length, n_cells + 1)
@@ -633,8 +630,8 @@ def simulate_distributed(
     """
     from scipy.sparse import diags
 
-    _check_positive("fn", fn, "N")
-    t = _time_grid(t_eval)
+    check_positive("fn", fn, "N")
+    t = time_grid(t_eval)
     grid = contact_grid(params, n_cells, load)
     y0 = np.broadcast_to(np.asarray(z0, dtype=float), (grid.n_cells,)).copy()
 
@@ -642,7 +639,7 @@ def simulate_distributed(
         return mol_zdot(z, kinematics.slip_velocity(tt), kinematics.vc(tt), params, fn, grid)
 
     sparsity = diags([np.ones(grid.n_cells), np.ones(grid.n_cells - 1)], [0, -1], format="csc")
-    z = _integrate_segments(rhs, t, y0, kinematics.breakpoints, method="BDF", rtol=rtol, atol=atol,
+    z = integrate_segments(rhs, t, y0, kinematics.breakpoints, method="BDF", rtol=rtol, atol=atol,
                             jac_sparsity=sparsity)
     vx = np.array([kinematics.vx(tt) for tt in t])
     vc = np.array([kinematics.vc(tt) for tt in t])

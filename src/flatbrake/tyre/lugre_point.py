@@ -1,4 +1,4 @@
-r"""Point LuGre friction: one bristle (thesis §2.3.3-§2.3.4, SPEC §2.3).
+r"""Point LuGre friction: one bristle (thesis §2.3.3-§2.3.4, ``docs/tyre-lugre.md``).
 
 .. math::
     \dot z = v_r - \frac{\sigma_0 |v_r|}{g(v_s)} z, \qquad
@@ -28,11 +28,11 @@ from flatbrake.errors import ParameterError
 from flatbrake.tyre.lugre import (
     LuGreParams,
     Signal,
-    _integrate_segments,
-    _time_grid,
     as_signal,
     deformation_rate,
+    integrate_segments,
     lugre_force_per_load,
+    time_grid,
 )
 
 __all__ = [
@@ -158,7 +158,7 @@ def simulate_point(
         Integrator tolerances.
     """
     _check_load(fn)
-    t = _time_grid(t_eval)
+    t = time_grid(t_eval)
     f_vr = as_signal(vr, name="vr")
     s0, _, _ = params.effective(fn)
 
@@ -166,7 +166,7 @@ def simulate_point(
         v = f_vr(tt)
         return np.array([deformation_rate(y[0], v, s0, params), v])
 
-    y = _integrate_segments(rhs, t, np.array([z0, xr0], dtype=float), breakpoints,
+    y = integrate_segments(rhs, t, np.array([z0, xr0], dtype=float), breakpoints,
                             method="LSODA", rtol=rtol, atol=atol)
     z = y[:, PointState.Z]
     v = np.array([f_vr(tt) for tt in t])
@@ -193,7 +193,7 @@ def displacement_response(
     z0 : float
         Initial deformation (m).
     """
-    ts = _time_grid(t)
+    ts = time_grid(t)
     xs = np.asarray(xr, dtype=float)
     if xs.shape != ts.shape:
         raise ParameterError(f"xr must have the shape of t {ts.shape}, got {xs.shape}")

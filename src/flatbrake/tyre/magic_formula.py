@@ -28,8 +28,12 @@ with the degressive friction scaling :math:`\lambda'_{\mu x} = A_\mu\lambda_{\mu
 
 Sign convention: MF uses the SAE/ISO longitudinal slip :math:`\kappa = -v_r/v_x`
 (positive while driving) and ``Fx`` positive forward. flatbrake's practical slip is
-:math:`\kappa_x = -\kappa` and the brake force is ``Fb = -Fx`` (SPEC §1), so
-:func:`magic_formula_curve` returns ``Fb(kappa_x) = -Fx0(-kappa_x)``.
+:math:`\kappa_x = -\kappa` and the brake force is ``Fb = -Fx`` (``docs/conventions.md``),
+so :func:`magic_formula_curve` returns ``Fb(kappa_x) = -Fx0(-kappa_x)``.
+
+:func:`magic_formula` is the one implementation of the sine formula; it and
+:func:`magic_formula_brake_mu` (the plant's ``magic-formula`` tyre kind, factors per unit
+load) are ``register_jitable``, so the compiled plant and the plots share them.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike
 
 from flatbrake.errors import ParameterError, TirFileError
@@ -50,6 +55,7 @@ __all__ = [
     "MagicFormulaLongitudinal",
     "MfCoefficients",
     "magic_formula",
+    "magic_formula_brake_mu",
     "magic_formula_curve",
     "mf_fx0",
     "mf_fx0_coefficients",
@@ -239,10 +245,26 @@ def mf_fx0_coefficients(
     return MfCoefficients(b, c, d, e, sh, sv)
 
 
-def magic_formula(x: ArrayLike, b: Any, c: Any, d: Any, e: Any) -> Any:
-    r"""The sine version of the Magic Formula, :math:`D\sin[C\arctan\{Bx - E(Bx - \arctan Bx)\}]`."""
-    bx = b * np.asarray(x, dtype=float)
+@register_jitable
+def magic_formula(x: Any, b: Any, c: Any, d: Any, e: Any) -> Any:
+    r"""The sine version of the Magic Formula, :math:`D\sin[C\arctan\{Bx - E(Bx - \arctan Bx)\}]`.
+
+    ``x`` a float or an ndarray (also in compiled code).
+    """
+    bx = b * x
     return d * np.sin(c * np.arctan(bx - e * (bx - np.arctan(bx))))
+
+
+@register_jitable
+def magic_formula_brake_mu(slip: Any, b: float, c: float, d: float, e: float, sh: float, sv: float) -> Any:
+    r"""Brake friction coefficient :math:`F_b/F_n` of the Magic Formula at practical slip ``slip``.
+
+    .. math:: F_b/F_n = -\left[D\sin(C\arctan(Bx - E(Bx - \arctan Bx))) + S_V\right],\quad x = -s + S_H
+
+    with the factors of :class:`~flatbrake.vehicle.mf_surface.MagicFormulaSurface` (``D``
+    and ``SV`` per unit load, MF sign convention).
+    """
+    return -(magic_formula(sh - slip, b, c, d, e) + sv)
 
 
 def mf_fx0(

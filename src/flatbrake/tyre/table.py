@@ -9,8 +9,8 @@ this way (21 points at slips 0, 0.05, ..., 1). The curve is interpolated linearl
 held at the last value beyond the last slip and continued as an odd function, so that a
 wheel spinning faster than the road (``s < 0``) gets a driving force.
 
-This module is numpy only (scenario files load it without numba);
-:mod:`flatbrake.vehicle.tyre_spec` registers :func:`table_mu_odd` for the compiled plant.
+:func:`table_mu_odd` is the one implementation of the law, ``register_jitable`` so that
+the compiled plant calls the same function as plots and metrics.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 
 from flatbrake.errors import ParameterError
 from flatbrake.params import Params, param
@@ -73,6 +74,7 @@ class MuSlipTable(Params):
         return table_mu_odd(np.asarray(slip, dtype=float), np.array(self.slip), np.array(self.mu))
 
 
+@register_jitable
 def table_mu_odd(slip: Any, slips: Any, mus: Any) -> Any:
     r"""Friction of a lookup table: linear interpolation, odd in ``slip``.
 

@@ -5,7 +5,8 @@ road surface (:mod:`flatbrake.vehicle.road`) and are packed into one float vecto
 length :data:`N_TYRE_PARAMS` per surface, so the compiled simulator switches surfaces by
 switching a row of a table.
 
-Kinds (SPEC §2.5, §2.6, §4.1):
+Kinds (:class:`~flatbrake.tyre.kinds.TyreKind`; thesis §2.5, §4, ``docs/tyre-lugre.md``,
+``docs/tyre-empirical.md``):
 
 ``lugre``
     Full lumped LuGre tyre, internal state ``z``:
@@ -14,18 +15,24 @@ Kinds (SPEC §2.5, §2.6, §4.1):
     (``LuGreParams.stiffness``; constant shear stiffness via ``effective(fn)`` semantics:
     :math:`s_i = c_{xi}/F_n`).
 ``lugre-ideal``
-    The controller's model (SPEC §4.1): the same ``z`` dynamics, force
+    The controller's model (thesis §4, ``docs/flatness.md``): the same ``z`` dynamics, force
     :math:`F_b = F_n \sigma_0 z` (``sigma1``, ``sigma2`` ignored).
 ``burckhardt``
-    Steady curve :math:`\mu(s) = c_1(1 - e^{-c_2 s}) - c_3 s` (odd in ``s``), no ``z`` state.
+    Steady curve :math:`\mu(s) = c_1(1 - e^{-c_2 s}) - c_3 s` (odd in ``s``), no ``z`` state
+    (:func:`~flatbrake.tyre.burckhardt.burckhardt_mu_odd`).
 ``magic-formula``
     Steady curve, pure longitudinal slip, coefficients in the MF sign convention
     (slip :math:`\kappa_{MF} = -s`, force :math:`F_x = -F_b`):
-    :math:`F_x/F_n = D\sin(C\arctan(Bx - E(Bx - \arctan Bx))) + S_V`, :math:`x = -s + S_H`.
+    :math:`F_x/F_n = D\sin(C\arctan(Bx - E(Bx - \arctan Bx))) + S_V`, :math:`x = -s + S_H`
+    (:func:`~flatbrake.tyre.magic_formula.magic_formula_brake_mu`).
 ``table``
     Steady curve given as a mu-slip lookup table (:class:`MuSlipTable`), linear
     interpolation, held constant beyond the last point, odd in ``s`` (as the Simulink ABS
-    demo's plant, see ``docs/baselines.md``).
+    demo's plant, see ``docs/baselines.md``; :func:`~flatbrake.tyre.table.table_mu_odd`).
+
+The laws are the tyre modules' own jitable functions; this module only packs their
+parameters and dispatches on the kind (:func:`contact_per_load`). The peak of a steady
+characteristic is :func:`flatbrake.tyre.peak.steady_peak` (:meth:`TyreSpec.steady_peak`).
 
 For the steady-state kinds the slip is :math:`s = v_r / \max(|v_x|, v_g)` with the guard
 ``slip_speed_guard`` :math:`v_g`. Why a guard and why 1 m/s: the wheel equation with a
@@ -52,8 +59,19 @@ from numpy.typing import ArrayLike
 
 from flatbrake.errors import ParameterError
 from flatbrake.params import Params, choice, param
-from flatbrake.tyre import lugre
-from flatbrake.tyre.lugre import LuGreParams, lugre_force_per_load, lumped_zdot, stribeck
+from flatbrake.tyre.burckhardt import burckhardt_mu_odd
+from flatbrake.tyre.kinds import TYRE_KINDS, TyreKind, tyre_kind
+from flatbrake.tyre.lugre import (
+    LuGreParams,
+    abs_power,
+    lugre_force_per_load,
+    lumped_steady_force_per_load,
+    lumped_zdot,
+    stribeck,
+    stribeck_of_power,
+)
+from flatbrake.tyre.magic_formula import magic_formula_brake_mu
+from flatbrake.tyre.peak import SteadyPeak, steady_peak
 from flatbrake.tyre.table import TABLE_MAX_POINTS, MuSlipTable, table_mu_odd
 from flatbrake.vehicle.mf_surface import MagicFormulaSurface
 
@@ -69,37 +87,16 @@ __all__ = [
     "TableSlot",
     "TyreKind",
     "TyreSpec",
-    "burckhardt_mu_odd",
     "contact_jacobian",
     "contact_per_load",
     "contact_rate",
     "contact_rate_bound",
-    "magic_formula_brake_mu",
-    "table_mu_odd",
+    "surface_tyre_kind",
 ]
-
-# The LuGre core laws are plain numpy functions; registering them lets numba compile them
-# inside the simulator kernels from the same source (one formula, one place).
-for _f in (lugre.abs_power, lugre.stribeck, lugre.lumped_zdot, lugre.lugre_force_per_load, table_mu_odd):
-    register_jitable(_f)
 
 #: Length of a packed surface vector (the longest kind, ``table``, uses all slots:
 #: point count, slips, friction values).
 N_TYRE_PARAMS = 1 + 2 * TABLE_MAX_POINTS
-
-#: Names of the contact models, in the order of :class:`TyreKind`.
-TYRE_KINDS: tuple[str, ...] = ("lugre", "lugre-ideal", "burckhardt", "magic-formula", "table")
-
-
-class TyreKind(IntEnum):
-    """Integer code of a contact model in the compiled kernels."""
-
-    LUGRE = 0
-    LUGRE_IDEAL = 1
-    BURCKHARDT = 2
-    MAGIC_FORMULA = 3
-    TABLE = 4
-
 
 class LuGreSlot(IntEnum):
     """Slots of a packed LuGre surface vector."""
@@ -159,26 +156,6 @@ _MUC, _MUS, _VS, _ALPHA, _KAPPA = (int(LuGreSlot.MU_C), int(LuGreSlot.MU_S), int
 _C1, _C2, _C3 = int(BurckhardtSlot.C1), int(BurckhardtSlot.C2), int(BurckhardtSlot.C3)
 _MB, _MC, _MD, _ME, _MSH, _MSV = (int(MagicFormulaSlot.B), int(MagicFormulaSlot.C), int(MagicFormulaSlot.D),
                                   int(MagicFormulaSlot.E), int(MagicFormulaSlot.SH), int(MagicFormulaSlot.SV))
-
-
-@register_jitable
-def burckhardt_mu_odd(slip: Any, c1: float, c2: float, c3: float) -> Any:
-    r"""Burckhardt's curve continued as an odd function, :math:`\mathrm{sgn}(s)\,\mu(|s|)`.
-
-    .. math:: \mu(s) = \mathrm{sgn}(s)\left[c_1(1 - e^{-c_2|s|}) - c_3|s|\right]
-    """
-    a = np.abs(slip)
-    return np.sign(slip) * (c1 * (1.0 - np.exp(-c2 * a)) - c3 * a)
-
-
-@register_jitable
-def magic_formula_brake_mu(slip: Any, b: float, c: float, d: float, e: float, sh: float, sv: float) -> Any:
-    r"""Brake friction coefficient :math:`F_b/F_n` of the Magic Formula at practical slip ``slip``.
-
-    .. math:: F_b/F_n = -\left[D\sin(C\arctan(Bx - E(Bx - \arctan Bx))) + S_V\right],\quad x = -s + S_H
-    """
-    bx = b * (sh - slip)
-    return -(d * np.sin(c * np.arctan(bx - e * (bx - np.arctan(bx)))) + sv)
 
 
 @register_jitable
@@ -275,8 +252,8 @@ def contact_jacobian(kind: int, tp: Any, vr: float, vc: float, vx: float, z: flo
         else:
             s0, s1, s2 = tp[_CX0] / fn, tp[_CX1] / fn, tp[_CX2] / fn
         mu_c = tp[_MUC]
-        u = lugre.abs_power(vr / tp[_VS], tp[_ALPHA])
-        g = mu_c + (tp[_MUS] - mu_c) * math.exp(-u)  # stribeck(vr), sharing u
+        u = abs_power(vr / tp[_VS], tp[_ALPHA])
+        g = stribeck_of_power(u, mu_c, tp[_MUS])  # stribeck(vr), sharing u
         a = s0 * abs(vr) / g + tp[_KAPPA] * abs(vc)
         d_ratio = np.sign(vr) / g * (1.0 + tp[_ALPHA] * u * (g - mu_c) / g)
         dzdot_dvr = 1.0 - s0 * z * d_ratio + tp[_KAPPA] * z * np.sign(vc)
@@ -323,14 +300,13 @@ def contact_rate_bound(kind: int, tp: Any, vr: float, vc: float, z: float, fn: f
     :math:`g \ge g_{min} = \min(\mu_C, \mu_S)` and :math:`u e^{-u} \le 1/e`:
 
     .. math::
-        a \le ar a = rac{\sigma_0|v_r|}{g_{min}} + \kappa|v_c|, \qquad
-        |z_v| \le ar c = 1 + rac{\sigma_0|z|}{g_{min}}
-            \Big(1 + rac{lpha|\mu_S - \mu_C|}{e\,g_{min}}\Big) + \kappa|z|
+        a \le \bar a = \frac{\sigma_0|v_r|}{g_{min}} + \kappa|v_c|, \qquad
+        |z_v| \le \bar c = 1 + \frac{\sigma_0|z|}{g_{min}}
+            \Big(1 + \frac{\alpha|\mu_S - \mu_C|}{e\,g_{min}}\Big) + \kappa|z|
 
     and, from :math:`\mathrm{tr} M = -a - b(\sigma_1 z_v + \sigma_2)`,
     :math:`\det M = b(a\sigma_2 + z_v\sigma_0)` (``lugre``; ``lugre-ideal``: :math:`-a`,
-    :math:`b\sigma_0 z_v`): :math:`
-ho \le T/2 + \sqrt{T^2/4 + D}` with
+    :math:`b\sigma_0 z_v`): :math:`\rho \le T/2 + \sqrt{T^2/4 + D}` with
     :math:`T \ge |\mathrm{tr} M|`, :math:`D \ge |\det M|`. Steady-state kinds: ``inf``
     (their slope is always computed).
     """
@@ -355,7 +331,7 @@ ho \le T/2 + \sqrt{T^2/4 + D}` with
 
 @dataclass(frozen=True)
 class TyreSpec(Params):
-    """Contact model of a plant (SPEC §2.5, §2.6): the law; surfaces give the values.
+    """Contact model of a plant (thesis §2.5, ``docs/plants.md``): the law; surfaces give the values.
 
     Surface parameters by kind: :class:`~flatbrake.tyre.lugre.LuGreParams` for ``lugre``
     and ``lugre-ideal``; any object with attributes ``c1, c2, c3`` (e.g.
@@ -374,12 +350,12 @@ class TyreSpec(Params):
     @property
     def code(self) -> int:
         """:class:`TyreKind` code of :attr:`kind`."""
-        return TYRE_KINDS.index(self.kind)
+        return int(tyre_kind(self.kind))
 
     @property
     def has_state(self) -> bool:
         """Whether the model has the LuGre deformation state ``z``."""
-        return self.kind in ("lugre", "lugre-ideal")
+        return tyre_kind(self.kind).has_state
 
     def check_surface(self, surface: Any, name: str = "surface") -> None:
         """Raise :class:`ParameterError` if ``surface`` does not fit this kind."""
@@ -444,7 +420,7 @@ class TyreSpec(Params):
             s0, _, s2 = p.effective(fn)
             if self.kind == "lugre-ideal":
                 s2 = 0.0
-            return lugre.lumped_steady_force_per_load(k, vx, s0, s2, p.kappa, p.mu_c, p.mu_s, p.v_s, p.alpha)
+            return lumped_steady_force_per_load(k, vx, s0, s2, p.kappa, p.mu_c, p.mu_s, p.v_s, p.alpha)
         if self.kind == "burckhardt":
             return burckhardt_mu_odd(k, tp[_C1], tp[_C2], tp[_C3])
         if self.kind == "table":
@@ -455,8 +431,8 @@ class TyreSpec(Params):
     def peak_mu(self, surface: Any, fn: float, vx: float = 20.0) -> float:
         """Peak of the steady characteristic ``max_{0<=s<=1} Fb/Fn`` at speed ``vx`` (m/s).
 
-        Found on a 2001-point slip grid and refined by a bounded scalar search around the
-        best grid point (relative accuracy about 1e-10). Cached for hashable surfaces.
+        :func:`~flatbrake.tyre.peak.steady_peak` of :meth:`steady_mu` (relative accuracy
+        about 1e-12). Cached for hashable surfaces.
         """
         try:
             return _peak_mu_cached(self, surface, float(fn), float(vx))
@@ -464,15 +440,41 @@ class TyreSpec(Params):
             return self._peak_mu(surface, fn, vx)
 
     def _peak_mu(self, surface: Any, fn: float, vx: float) -> float:
-        from scipy.optimize import minimize_scalar
+        return float(steady_peak(lambda s: self.steady_mu(surface, s, vx, fn)).mu)
 
-        grid = np.linspace(0.0, 1.0, 2001)
-        mu = self.steady_mu(surface, grid, vx, fn)
-        i = int(np.argmax(mu))
-        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-        res = minimize_scalar(lambda s: -float(self.steady_mu(surface, s, vx, fn)), bounds=(lo, hi),
-                              method="bounded", options={"xatol": 1e-12})
-        return float(max(-res.fun, mu[i]))
+    def steady_peak(self, surface: Any, fn: float, vx: ArrayLike) -> SteadyPeak:
+        """Peak of the steady characteristic at each speed of ``vx`` (m/s), arrays of ``vx``'s length.
+
+        All speeds are searched together (:func:`~flatbrake.tyre.peak.steady_peak` with one
+        curve per speed); the steady-state kinds do not depend on the speed.
+        """
+        v = np.atleast_1d(np.asarray(vx, dtype=float))
+        if v.ndim != 1:
+            raise ParameterError(f"vx must be a float or a 1-D array of speeds, got shape {v.shape}")
+        return steady_peak(lambda s: self.steady_mu(surface, s, v, fn), v.size)
+
+
+def surface_tyre_kind(surface: Any, *, ideal: bool = False) -> str:
+    """Name of the tyre kind whose steady characteristic a surface parameter object describes.
+
+    ``LuGreParams`` -> ``lugre`` (``lugre-ideal`` with ``ideal``), ``MuSlipTable`` ->
+    ``table``, ``MagicFormulaSurface`` -> ``magic-formula``, an object with ``c1, c2, c3``
+    -> ``burckhardt``.
+
+    Raises
+    ------
+    TypeError
+        For any other object.
+    """
+    if isinstance(surface, LuGreParams):
+        return "lugre-ideal" if ideal else "lugre"
+    if isinstance(surface, MuSlipTable):
+        return "table"
+    if isinstance(surface, MagicFormulaSurface):
+        return "magic-formula"
+    if all(hasattr(surface, a) for a in ("c1", "c2", "c3")):
+        return "burckhardt"
+    raise TypeError(f"no steady-state characteristic for surface type {type(surface).__name__}")
 
 
 @functools.lru_cache(maxsize=256)
