@@ -296,16 +296,14 @@ def _inverse_flux(c: Any, mu_c: float, mu_s: float, v_s: float, alpha: float) ->
     ``c/max(mu) <= u <= c/min(mu)`` brackets the root.
     """
     c = np.asarray(c, dtype=float)
-    drop = mu_s - mu_c
     lo = c / max(mu_c, mu_s)
     hi = c / min(mu_c, mu_s)
     u = 0.5 * (lo + hi)
     for _ in range(80):
         x = (u / v_s) ** alpha
-        e = np.exp(-x)
-        g = mu_c + drop * e
+        g = stribeck_of_power(x, mu_c, mu_s)
         h = u * g - c
-        dh = g - drop * alpha * x * e
+        dh = g - alpha * x * (g - mu_c)  # d(u g)/du, with u dg/du = -alpha x (mu_s - mu_c) e^-x
         hi = np.where(h > 0.0, u, hi)
         lo = np.where(h <= 0.0, u, lo)
         new = u - h / dh
@@ -395,13 +393,11 @@ def _bristle_tip_steady(vr: np.ndarray, vc: np.ndarray, s0: float, params: LuGre
     lo = np.zeros_like(top)
     hi = top.copy()
     w = 0.5 * top
-    drop = params.mu_s - params.mu_c
     for _ in range(100):
         x = (w / params.v_s) ** params.alpha
-        e = np.exp(-x)
-        g = params.mu_c + drop * e
+        g = stribeck_of_power(x, params.mu_c, params.mu_s)
         q = a * w * g + b * (w - top)
-        dq = a * (g - drop * params.alpha * x * e) + b
+        dq = a * (g - params.alpha * x * (g - params.mu_c)) + b
         hi = np.where(q > 0.0, w, hi)
         lo = np.where(q <= 0.0, w, lo)
         safe = np.where(dq > 0.0, dq, 1.0)
