@@ -176,3 +176,34 @@ def test_cheap_rate_bound_is_never_below_the_linearisation():
     assert cheap == pytest.approx(exact, rel=0.1) and cheap * 1e-4 < 1.5
     assert contact_rate_bound(2, TyreSpec(kind="burckhardt").pack_surface(BurckhardtParams()), 1.0, 1.0, 0.0,
                               FN, 1.0) == math.inf
+
+
+def test_tyre_kinds_are_listed_once():
+    from flatbrake.tyre.kinds import STATEFUL_TYRE_KINDS, TYRE_KINDS, TyreKind, tyre_kind
+
+    assert TYRE_KINDS == ("lugre", "lugre-ideal", "burckhardt", "magic-formula", "table")
+    assert STATEFUL_TYRE_KINDS == ("lugre", "lugre-ideal")
+    for name in TYRE_KINDS:
+        spec = TyreSpec(kind=name)
+        assert spec.code == int(tyre_kind(name)) == TYRE_KINDS.index(name)
+        assert spec.has_state == (name in STATEFUL_TYRE_KINDS) == TyreKind(spec.code).has_state
+
+
+def test_steady_peak_over_speeds_matches_peak_mu_and_names_the_surface_kind():
+    from flatbrake.vehicle.tyre_spec import surface_tyre_kind
+
+    surfaces = {"lugre": LUGRE_SET_B, "burckhardt": BURCKHARDT_SURFACES["wet"], "table": SIMULINK_DEMO_TABLE,
+                "magic-formula": MagicFormulaSurface()}
+    speeds = np.array([5.0, 20.0, 35.0])
+    for kind, surface in surfaces.items():
+        assert surface_tyre_kind(surface) == kind
+        spec = TyreSpec(kind=kind)
+        peaks = spec.steady_peak(surface, FN, speeds)
+        assert peaks.mu.shape == (3,)
+        assert peaks.mu[1] == pytest.approx(spec.peak_mu(surface, FN), rel=1e-15)
+    assert surface_tyre_kind(LUGRE_SET_B, ideal=True) == "lugre-ideal"
+    # the table's peak is a node: found exactly, not overshot by interpolation
+    table = TyreSpec(kind="table").steady_peak(SIMULINK_DEMO_TABLE, FN, speeds)
+    assert np.all(table.mu == 1.0) and np.all(table.slip == 0.2)
+    with pytest.raises(TypeError, match="no steady-state characteristic"):
+        surface_tyre_kind(object())
