@@ -61,9 +61,9 @@ def test_lumped_steady_formula_matches_the_written_out_expression() -> None:
     k = np.linspace(0.01, 1.0, 50)
     for vx in (5.0, 20.0):
         g = B.stribeck(k * vx)
-        spec = k / (k / g + (B.kappa / B.sigma0) * (1 - k)) + B.sigma2 * k * vx
+        expected = k / (k / g + (B.kappa / B.sigma0) * (1 - k)) + B.sigma2 * k * vx
         got = lumped_steady_force_per_load(k, vx, B.sigma0, B.sigma2, B.kappa, B.mu_c, B.mu_s, B.v_s, B.alpha)
-        np.testing.assert_allclose(got, spec, rtol=1e-13)
+        np.testing.assert_allclose(got, expected, rtol=1e-13)
 
 
 def test_lumped_steady_z_is_zero_at_standstill_and_a_fixed_point() -> None:

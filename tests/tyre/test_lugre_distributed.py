@@ -72,8 +72,8 @@ def test_uniform_force_matches_the_closed_form() -> None:
     vx = 12.0
     g = B.stribeck(k * vx)
     zz = (1 - k) * g / (B.sigma0 * k)
-    spec = g * (1 - zz / L * (1 - np.exp(-L / zz))) + B.sigma2 * k * vx
-    np.testing.assert_allclose(distributed_steady_force_per_load(B, k, vx, FN), spec, rtol=1e-12)
+    expected = g * (1 - zz / L * (1 - np.exp(-L / zz))) + B.sigma2 * k * vx
+    np.testing.assert_allclose(distributed_steady_force_per_load(B, k, vx, FN), expected, rtol=1e-12)
 
 
 def _profile_by_ode(params: LuGreParams, slip: float, vx: float, load: str, xi: np.ndarray) -> np.ndarray:
