@@ -66,14 +66,14 @@ def test_shape_factor_limits() -> None:
     assert steady_shape_deficit(1e6, "parabolic") == pytest.approx(6e-6, rel=1e-5)
 
 
-def test_uniform_force_matches_spec_formula() -> None:
-    # SPEC §2.5a: F/Fn = g [1 - (Z/L)(1 - exp(-L/Z))] + sigma2 vr, Z = (1-k) g/(sigma0 k).
+def test_uniform_force_matches_the_closed_form() -> None:
+    # docs/tyre-lugre.md: F/Fn = g [1 - (Z/L)(1 - exp(-L/Z))] + sigma2 vr, Z = (1-k) g/(sigma0 k).
     k = np.linspace(0.005, 0.995, 60)
     vx = 12.0
     g = B.stribeck(k * vx)
     zz = (1 - k) * g / (B.sigma0 * k)
-    spec = g * (1 - zz / L * (1 - np.exp(-L / zz))) + B.sigma2 * k * vx
-    np.testing.assert_allclose(distributed_steady_force_per_load(B, k, vx, FN), spec, rtol=1e-12)
+    expected = g * (1 - zz / L * (1 - np.exp(-L / zz))) + B.sigma2 * k * vx
+    np.testing.assert_allclose(distributed_steady_force_per_load(B, k, vx, FN), expected, rtol=1e-12)
 
 
 def _profile_by_ode(params: LuGreParams, slip: float, vx: float, load: str, xi: np.ndarray) -> np.ndarray:
