@@ -10,7 +10,7 @@ import json
 import time
 
 from flatbrake.control.registry import make_controller
-from flatbrake.sim.bench import _bench_case, reference_stop, run_bench
+from flatbrake.experiments.bench import _bench_case, reference_stop, run_bench
 from flatbrake.sim.simulator import controller_env, simulate
 from flatbrake.vehicle.params import RequestParams, SensorParams
 

@@ -369,10 +369,10 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     Writes OUT/timeseries.csv (SI units), OUT/summary.json (metrics, units in the key
     names) and OUT/plots.png; prints the summary.
     """
+    from flatbrake.experiments.run import run_scenario, with_controller
     from flatbrake.io.scenario import load_scenario
     from flatbrake.sim.metrics import format_summary, summary
     from flatbrake.sim.output import write_outputs
-    from flatbrake.sim.run import run_scenario, with_controller
 
     sc = load_scenario(scenario, overrides=overrides)
     if controller is not None:
@@ -439,8 +439,8 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
     (time series) and OUT/report.html (self-contained); prints the tables. A failed run
     is an error row (column `error`), not the end of the batch.
     """
-    from flatbrake.sim.compare import compare, resolve_controllers, results_markdown, write_comparison
-    from flatbrake.sim.suite import load_suite
+    from flatbrake.experiments.compare import compare, resolve_controllers, results_markdown, write_comparison
+    from flatbrake.experiments.suite import load_suite
 
     runs = compare(load_suite(suite), resolve_controllers(controllers), jobs=jobs, progress=not quiet)
     write_comparison(runs, out)
@@ -475,7 +475,7 @@ def bench_cmd(as_json: bool, quick: bool, controller: str | None) -> None:
     import json
 
     from flatbrake.control.registry import get_controller
-    from flatbrake.sim.bench import run_bench
+    from flatbrake.experiments.bench import run_bench
 
     if controller is not None:
         get_controller(controller)  # an unknown name is an error before the long run

@@ -139,7 +139,7 @@ def test_rigid_ring_tir_without_belt_data_names_the_key(tmp_path: Path) -> None:
 
 
 def test_locked_wheel_stop_on_a_burckhardt_scenario_is_v2_over_2_mu_g(tmp_path: Path) -> None:
-    from flatbrake.sim.run import run_scenario
+    from flatbrake.experiments.run import run_scenario
 
     sc = load_scenario(write(tmp_path, kind="burckhardt", second="dry"))
     r = run_scenario(sc)
@@ -151,7 +151,7 @@ def test_locked_wheel_stop_on_a_burckhardt_scenario_is_v2_over_2_mu_g(tmp_path: 
 
 
 def test_locked_wheel_stop_on_a_magic_formula_scenario(tmp_path: Path) -> None:
-    from flatbrake.sim.run import run_scenario
+    from flatbrake.experiments.run import run_scenario
     from flatbrake.vehicle.tyre_spec import magic_formula_brake_mu
 
     sc = load_scenario(write(tmp_path, kind="magic-formula", second="dry"))

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from flatbrake.experiments.compare import SeriesBundle
 from flatbrake.report.compare_plots import (
     RUN_PANELS,
     controller_colors,
     plot_metric_bars,
     plot_scenario_runs,
 )
-from flatbrake.sim.compare import SeriesBundle
 
 
 def bundle(decel: float, wheels: tuple[str, ...] = ()) -> SeriesBundle:

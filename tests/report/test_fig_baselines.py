@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from flatbrake.experiments.run import run_scenario
 from flatbrake.report.fig_baselines import cycle_samples, five_phase_cycle_figure, simulink_demo_figure
-from flatbrake.sim.run import run_scenario
 
 
 def test_five_phase_cycle_figure_one_panel_per_surface() -> None:

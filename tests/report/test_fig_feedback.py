@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from flatbrake.experiments.run import run_scenario
 from flatbrake.report.fig_feedback import fig_outer_loop_switching, switching_demo_scenario
-from flatbrake.sim.run import run_scenario
 
 
 def test_switching_figure_has_labelled_axes_and_shows_both_switches() -> None:

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import flatbrake
+from flatbrake.experiments.compare import IDEAL, TABLE_METRICS, Comparison, RunOutcome, SeriesBundle
+from flatbrake.experiments.suite import Suite
 from flatbrake.io.scenario import load_scenario
 from flatbrake.report.html import render_report
-from flatbrake.sim.compare import IDEAL, TABLE_METRICS, Comparison, RunOutcome, SeriesBundle
 from flatbrake.sim.result import FIRST_COLUMNS
-from flatbrake.sim.suite import Suite
 
 V0 = 50 / 3.6
 VOID = {"meta", "img", "br", "hr", "link", "input"}

@@ -7,8 +7,8 @@ import io
 import numpy as np
 from matplotlib.figure import Figure
 
+from flatbrake.experiments.run import run_scenario
 from flatbrake.report.plots import plot_result
-from flatbrake.sim.run import run_scenario
 
 
 def test_plot_result_panels_and_data() -> None:

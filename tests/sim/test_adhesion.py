@@ -7,8 +7,8 @@ import pytest
 from _synthetic_results import constant_decel_result, with_series
 
 from flatbrake.constants import KMH, G
+from flatbrake.experiments import adhesion
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim import adhesion
 from flatbrake.sim.metrics import peak_mu, summary
 from flatbrake.tyre.lugre import LUGRE_SET_B
 from flatbrake.vehicle.params import QuarterCarParams
@@ -85,7 +85,7 @@ def test_k_m_dry_below_peak_range() -> None:
 
 
 def test_summary_reports_epsilon_for_the_r13h_run() -> None:
-    from flatbrake.sim.run import run_scenario
+    from flatbrake.experiments.run import run_scenario
 
     sc = load_scenario("r13h-adhesion-dry")
     r = run_scenario(sc)

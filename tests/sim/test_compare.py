@@ -13,9 +13,8 @@ import pytest
 
 from flatbrake.cli import main
 from flatbrake.errors import ParameterError
-from flatbrake.io.scenario import load_scenario
-from flatbrake.sim import compare as cmp_mod
-from flatbrake.sim.compare import (
+from flatbrake.experiments import compare as cmp_mod
+from flatbrake.experiments.compare import (
     IDEAL,
     TABLE_METRICS,
     Comparison,
@@ -32,10 +31,11 @@ from flatbrake.sim.compare import (
     serial_runner,
     write_comparison,
 )
+from flatbrake.experiments.run import run_scenario, with_controller
+from flatbrake.experiments.suite import Suite
+from flatbrake.io.scenario import load_scenario
 from flatbrake.sim.metrics import ideal_stopping_distance, summary
 from flatbrake.sim.result import FIRST_COLUMNS
-from flatbrake.sim.run import run_scenario, with_controller
-from flatbrake.sim.suite import Suite
 
 CONTROLLERS = ("full", "constant")
 SCENARIOS = ("r13h-adhesion-dry", "r13h-adhesion-wet")
@@ -131,7 +131,7 @@ def test_failing_run_is_an_error_row(tiny_suite: Suite) -> None:
 
 def test_exception_inside_a_run_becomes_an_error_row(tiny_suite: Suite,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    import flatbrake.sim.run as run_mod
+    import flatbrake.experiments.run as run_mod
 
     real = run_mod.run_scenario
 

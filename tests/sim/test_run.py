@@ -8,9 +8,9 @@ from scipy.integrate import quad
 
 from flatbrake.constants import KMH, G
 from flatbrake.errors import ScenarioError
+from flatbrake.experiments.run import run_scenario, with_controller
 from flatbrake.io.scenario import load_scenario
 from flatbrake.sim.metrics import stopping_distance, summary
-from flatbrake.sim.run import run_scenario, with_controller
 from flatbrake.tyre.lugre import lumped_steady_force_per_load
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from flatbrake.errors import ScenarioError
+from flatbrake.experiments.suite import STANDARD_SCENARIOS, Suite, load_suite, standard_scenario_names
 from flatbrake.io.scenario import list_scenarios, load_scenario, scenario_path
-from flatbrake.sim.suite import STANDARD_SCENARIOS, Suite, load_suite, standard_scenario_names
 
 SURFACES = ("dry", "wet", "snow", "ice")
 

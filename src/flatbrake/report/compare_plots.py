@@ -71,7 +71,7 @@ def plot_scenario_runs(runs: Mapping[str, Any], *, title: str | None = None,
     Parameters
     ----------
     runs : Mapping[str, SeriesBundle]
-        Controller name -> time series (:class:`flatbrake.sim.compare.SeriesBundle`, or
+        Controller name -> time series (:class:`flatbrake.experiments.compare.SeriesBundle`, or
         any mapping of column name -> array with ``t``, ``vx``, ``wheel_speed``, ``slip``,
         ``brake_torque``, ``decel``, ``decel_request``). Several wheels: one line per
         wheel column (``slip_front``, ...).

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from flatbrake.sim.compare import Comparison
+    from flatbrake.experiments.compare import Comparison
 
 __all__ = ["figure_data_uri", "render_report"]
 
@@ -103,7 +103,7 @@ def _scenario_settings(sc: Any) -> str:
 
 
 def _metrics_table(cmp: Comparison, scenario: str) -> str:
-    from flatbrake.sim.compare import IDEAL, TABLE_METRICS, scenario_rows
+    from flatbrake.experiments.compare import IDEAL, TABLE_METRICS, scenario_rows
 
     head = "".join(f"<th>{_e(m.label)}</th>" for m in TABLE_METRICS)
     out = [f'<table class="metrics" data-scenario="{_e(scenario)}"><thead><tr><th>controller</th>{head}'
@@ -128,7 +128,7 @@ def _is_error(cmp: Comparison, scenario: str, controller: str) -> bool:
 
 def _overview_table(cmp: Comparison) -> str:
     """Scenario rows x controller columns of ``d / d_ideal``, best per scenario marked."""
-    from flatbrake.sim.compare import IDEAL, PLAUSIBLE_RATIO, best_flags, format_value
+    from flatbrake.experiments.compare import IDEAL, PLAUSIBLE_RATIO, best_flags, format_value
 
     ratio = cmp.metric("distance_ratio")
     head = "".join(f"<th>{_e(c)}</th>" for c in cmp.controllers)
@@ -167,7 +167,7 @@ def render_report(cmp: Comparison, *, date: str | None = None, figures: bool = T
     Parameters
     ----------
     cmp : Comparison
-        The outcomes (:func:`flatbrake.sim.compare.compare`).
+        The outcomes (:func:`flatbrake.experiments.compare.compare`).
     date : str, optional
         Date line of the header; default: now, UTC.
     figures : bool

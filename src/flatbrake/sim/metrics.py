@@ -424,12 +424,12 @@ def summary(result: Any, scenario: Scenario | None = None, *, adhesion: bool = T
     scenario : Scenario, optional
         Needed for the physical limit, the peak-slip time and ``k_m``; without it those are None.
     adhesion : bool
-        Compute ``k_m`` (a cached constant-torque sweep, :func:`flatbrake.sim.adhesion.k_m_for`)
+        Compute ``k_m`` (a cached constant-torque sweep, :func:`flatbrake.experiments.adhesion.k_m_for`)
         when the run passes 45 -> 15 km/h. False skips it (``k_m`` None unless given).
     k_m : float, optional
         A known k_M for this plant and surface (skips the sweep).
     """
-    from flatbrake.sim import adhesion as adh
+    from flatbrake.experiments import adhesion as adh
 
     d = stopping_distance(result)
     rms_e, max_e = decel_tracking_error(result)

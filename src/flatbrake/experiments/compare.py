@@ -38,8 +38,8 @@ from typing import Any
 import numpy as np
 
 from flatbrake.errors import ParameterError
+from flatbrake.experiments.suite import Suite
 from flatbrake.io.scenario import Scenario
-from flatbrake.sim.suite import Suite
 
 __all__ = [
     "EXCLUDED_BY_DEFAULT",
@@ -170,8 +170,8 @@ def run_task(task: RunTask) -> RunOutcome:
     A pure function of ``task`` (sensor noise is seeded by the scenario), defined at module
     level so that process pools and ``dask`` can ship it by reference.
     """
+    from flatbrake.experiments.run import run_scenario, with_controller
     from flatbrake.sim.metrics import summary
-    from flatbrake.sim.run import run_scenario, with_controller
 
     start = time.perf_counter()
     name, ctrl = task.scenario.name, task.controller
@@ -355,7 +355,7 @@ def compare(
     Parameters
     ----------
     suite : Suite
-        The scenarios (:func:`flatbrake.sim.suite.load_suite`).
+        The scenarios (:func:`flatbrake.experiments.suite.load_suite`).
     controllers : sequence of str, optional
         Registry names; default :func:`default_controllers`.
     runner : Runner, optional

@@ -262,7 +262,7 @@ def controller_step_time(name: str, *, n: int = 3000, reps: int = 20, repeats: i
 _FIRST_RUN = """
 import time
 t0 = time.perf_counter()
-from flatbrake.sim.bench import _bench_case
+from flatbrake.experiments.bench import _bench_case
 from flatbrake.control.registry import make_controller
 from flatbrake.sim.simulator import controller_env, simulate
 from flatbrake.vehicle.params import RequestParams, SensorParams

@@ -1,0 +1,1 @@
+"""flatbrake.experiments"""

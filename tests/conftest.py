@@ -1,0 +1,17 @@
+"""Test-session set-up shared by every test folder.
+
+Merge aid, to be deleted once no test imports the old paths: the experiment modules moved
+from :mod:`flatbrake.sim` to :mod:`flatbrake.experiments`; test files of other areas that
+still import them by the old name get the new module under it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+_MOVED = {f"flatbrake.sim.{name}": f"flatbrake.experiments.{name}"
+          for name in ("run", "suite", "compare", "adhesion", "bench")}
+
+for _old, _new in _MOVED.items():
+    sys.modules.setdefault(_old, importlib.import_module(_new))
