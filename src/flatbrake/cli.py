@@ -370,8 +370,9 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     names) and OUT/plots.png; prints the summary.
     """
     from flatbrake.experiments.run import run_scenario, with_controller
+    from flatbrake.experiments.summary import summary
     from flatbrake.io.scenario import load_scenario
-    from flatbrake.sim.metrics import format_summary, summary
+    from flatbrake.report.tables import format_summary
     from flatbrake.sim.output import write_outputs
 
     sc = load_scenario(scenario, overrides=overrides)
@@ -439,8 +440,10 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
     (time series) and OUT/report.html (self-contained); prints the tables. A failed run
     is an error row (column `error`), not the end of the batch.
     """
-    from flatbrake.experiments.compare import compare, resolve_controllers, results_markdown, write_comparison
+    from flatbrake.experiments.compare import compare, resolve_controllers
     from flatbrake.experiments.suite import load_suite
+    from flatbrake.report.comparison import write_comparison
+    from flatbrake.report.tables import results_markdown
 
     runs = compare(load_suite(suite), resolve_controllers(controllers), jobs=jobs, progress=not quiet)
     write_comparison(runs, out)

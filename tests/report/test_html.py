@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 
 import flatbrake
-from flatbrake.experiments.compare import IDEAL, TABLE_METRICS, Comparison, RunOutcome, SeriesBundle
+from flatbrake.experiments.compare import IDEAL, Comparison, RunOutcome, SeriesBundle
 from flatbrake.experiments.suite import Suite
 from flatbrake.io.scenario import load_scenario
 from flatbrake.report.html import render_report
+from flatbrake.report.tables import TABLE_METRICS
 from flatbrake.sim.result import FIRST_COLUMNS
 
 V0 = 50 / 3.6

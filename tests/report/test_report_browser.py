@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flatbrake.experiments.compare import compare, serial_runner, write_comparison
+from flatbrake.experiments.compare import compare, serial_runner
 from flatbrake.experiments.suite import Suite
 from flatbrake.io.scenario import load_scenario
+from flatbrake.report.comparison import write_comparison
 
 SCENARIOS = ("r13h-adhesion-dry", "r13h-adhesion-wet")
 CONTROLLERS = ("full", "constant")

@@ -8,8 +8,9 @@ from _synthetic_results import constant_decel_result, with_series
 
 from flatbrake.constants import KMH, G
 from flatbrake.experiments import adhesion
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim.metrics import peak_mu, summary
+from flatbrake.sim.metrics import peak_mu
 from flatbrake.tyre.lugre import LUGRE_SET_B
 from flatbrake.vehicle.params import QuarterCarParams
 

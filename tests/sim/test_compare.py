@@ -16,25 +16,25 @@ from flatbrake.errors import ParameterError
 from flatbrake.experiments import compare as cmp_mod
 from flatbrake.experiments.compare import (
     IDEAL,
-    TABLE_METRICS,
     Comparison,
     RunOutcome,
     RunTask,
     SeriesBundle,
-    best_flags,
     compare,
     default_controllers,
     process_runner,
     resolve_controllers,
-    results_markdown,
     run_task,
     serial_runner,
-    write_comparison,
 )
 from flatbrake.experiments.run import run_scenario, with_controller
 from flatbrake.experiments.suite import Suite
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim.metrics import ideal_stopping_distance, summary
+from flatbrake.report import tables
+from flatbrake.report.comparison import write_comparison
+from flatbrake.report.tables import TABLE_METRICS, best_flags, results_markdown
+from flatbrake.sim.metrics import ideal_stopping_distance
 from flatbrake.sim.result import FIRST_COLUMNS
 
 CONTROLLERS = ("full", "constant")
@@ -131,28 +131,24 @@ def test_failing_run_is_an_error_row(tiny_suite: Suite) -> None:
 
 def test_exception_inside_a_run_becomes_an_error_row(tiny_suite: Suite,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    import flatbrake.experiments.run as run_mod
-
-    real = run_mod.run_scenario
+    real = cmp_mod.run_scenario
 
     def flaky(sc, **kw):
         if sc.controller.name == "constant":
             raise RuntimeError("injected\nfailure")
         return real(sc, **kw)
 
-    monkeypatch.setattr(run_mod, "run_scenario", flaky)
+    monkeypatch.setattr(cmp_mod, "run_scenario", flaky)
     out = run_task(RunTask(tiny_suite.scenarios[0], "constant"))
     assert out.error == "RuntimeError: injected failure" and out.series is None
     assert run_task(RunTask(tiny_suite.scenarios[0], "full")).ok
 
 
 def test_failing_metrics_keep_the_time_series(tiny_suite: Suite, monkeypatch: pytest.MonkeyPatch) -> None:
-    import flatbrake.sim.metrics as metrics_mod
-
     def broken(*a, **k):
         raise AttributeError("no peak")
 
-    monkeypatch.setattr(metrics_mod, "summary", broken)
+    monkeypatch.setattr(cmp_mod, "summary", broken)
     out = run_task(RunTask(tiny_suite.scenarios[0], "constant"))
     assert out.error == "metrics failed: AttributeError: no peak"
     assert out.summary is None and out.series.column("vx")[0] == pytest.approx(50 / 3.6)
@@ -229,14 +225,14 @@ def test_runs_beyond_the_physical_limit_are_flagged_not_ranked(tiny_suite: Suite
     outs = (RunOutcome(name, "broken", run(0.5)), RunOutcome(name, "a", run(1.2)),
             RunOutcome(name, "b", run(1.3)))
     res = Comparison(Suite("one", (tiny_suite.scenarios[0],)), ("broken", "a", "b"), outs)
-    broken, a, b, ideal = cmp_mod.scenario_rows(res, name)
+    broken, a, b, ideal = tables.scenario_rows(res, name)
     assert broken.cells[0] == "5.00" and not any(broken.best)
     assert "beyond the physical limit" in broken.note
     assert a.best[0] and a.best[1] and not b.best[0]
     assert ideal.controller == IDEAL and ideal.cells[:2] == ("10.00", "1.000")
-    assert cmp_mod.below_physical_limit({"distance_ratio": 0.97})
-    assert not cmp_mod.below_physical_limit({"distance_ratio": 0.99})
-    assert not cmp_mod.below_physical_limit({"distance_ratio": None})
+    assert tables.below_physical_limit({"distance_ratio": 0.97})
+    assert not tables.below_physical_limit({"distance_ratio": 0.99})
+    assert not tables.below_physical_limit({"distance_ratio": None})
 
 
 def test_written_files(serial: Comparison, tmp_path: Path) -> None:
@@ -290,12 +286,12 @@ def test_error_rows_in_files(tiny_suite: Suite, tmp_path: Path) -> None:
 
 
 def test_output_is_atomic(serial: Comparison, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import flatbrake.report.html as html_mod
+    import flatbrake.report.comparison as files_mod
 
     def boom(*a, **k):
         raise RuntimeError("render failed")
 
-    monkeypatch.setattr(html_mod, "render_report", boom)
+    monkeypatch.setattr(files_mod, "render_report", boom)
     with pytest.raises(RuntimeError, match="render failed"):
         write_comparison(serial, tmp_path / "new")
     assert list(tmp_path.iterdir()) == []

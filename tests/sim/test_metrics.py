@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
 from flatbrake.constants import KMH, G
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
 from flatbrake.sim import metrics as M
 from flatbrake.tyre.lugre import LUGRE_SET_B, lumped_steady_force_per_load
@@ -229,7 +230,7 @@ def test_ideal_distance_stop_inside_first_segment() -> None:
 def test_summary_keys_units_and_json() -> None:
     sc = load_scenario("emergency-dry")
     r = constant_decel_result(V0, 9.0)
-    s = M.summary(r, sc, k_m=1.0)
+    s = summary(r, sc, k_m=1.0)
     for key in ("stopping_distance_m", "stopping_time_s", "ideal_stopping_distance_m", "distance_ratio",
                 "adhesion_utilisation", "z_al", "k_m", "mfdd_m_s2", "decel_rms_error_m_s2",
                 "decel_max_error_m_s2", "max_slip", "rms_slip", "time_above_peak_slip_s", "wheel_lock_time_s",
@@ -247,7 +248,7 @@ def test_summary_keys_units_and_json() -> None:
 
 def test_summary_without_scenario_has_nulls_not_nans() -> None:
     r = constant_decel_result(10.0 * KMH, 3.0)   # never passes 45 km/h
-    s = M.summary(r)
+    s = summary(r)
     assert s["ideal_stopping_distance_m"] is None
     assert s["z_al"] is None and s["adhesion_utilisation"] is None and s["k_m"] is None
     text = json.dumps(s, allow_nan=False)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from _synthetic_results import constant_decel_result
 
-from flatbrake.sim.metrics import summary
+from flatbrake.experiments.summary import summary
 from flatbrake.sim.output import OUTPUT_FILES, write_outputs
 
 COLUMNS = ["t", "x", "vx", "omega", "wheel_speed", "slip", "brake_torque", "decel", "decel_request", "z",

@@ -9,8 +9,9 @@ from scipy.integrate import quad
 from flatbrake.constants import KMH, G
 from flatbrake.errors import ScenarioError
 from flatbrake.experiments.run import run_scenario, with_controller
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim.metrics import stopping_distance, summary
+from flatbrake.sim.metrics import stopping_distance
 from flatbrake.tyre.lugre import lumped_steady_force_per_load
 
 

@@ -10,8 +10,8 @@ import pytest
 from flatbrake.constants import G
 from flatbrake.errors import ParameterError, ScenarioError
 from flatbrake.experiments.run import run_scenario
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario, scenario_from_dict, scenario_to_dict, scenario_to_toml
-from flatbrake.sim.metrics import summary
 from flatbrake.tyre.table import SIMULINK_DEMO_TABLE, MuSlipTable
 from flatbrake.vehicle.params import QuarterCarParams
 from flatbrake.vehicle.tyre_spec import TyreSpec, contact_per_load

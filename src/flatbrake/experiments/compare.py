@@ -1,4 +1,4 @@
-"""Every controller on every scenario of a suite: runs, tables, and the files of ``flatbrake compare``.
+"""Every controller on every scenario of a suite: the runs of ``flatbrake compare``.
 
 A run is a pure function of ``(scenario, controller name)`` (:func:`run_task`): the frozen
 :class:`~flatbrake.io.scenario.Scenario` is shipped to a worker, which returns the summary
@@ -11,23 +11,15 @@ provided: :func:`serial_runner` (in this process) and :func:`process_runner` (a
 :class:`concurrent.futures.ProcessPoolExecutor`). A cluster runner is the same few lines
 on top of ``dask.distributed`` (``client.map`` + ``as_completed``); see ``docs/compare.md``.
 
-Outputs (:func:`write_comparison`): ``results.csv`` (one row per scenario x controller:
-``scenario, controller``, every summary key, ``error``), ``results.md`` (one table per
-scenario, best value per metric in bold), ``runs/<scenario>/<controller>.csv.gz`` (time
-series, the columns of ``flatbrake simulate``'s ``timeseries.csv``) and ``report.html``
-(:mod:`flatbrake.report.html`). They are written into a temporary folder next to the
-target and moved into place only when complete.
+The tables of the outcomes are in :mod:`flatbrake.report.tables`, the files
+(``results.csv``, ``results.md``, ``runs/``, ``report.html``) are written by
+:func:`flatbrake.report.comparison.write_comparison`.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -38,46 +30,32 @@ from typing import Any
 import numpy as np
 
 from flatbrake.errors import ParameterError
+from flatbrake.experiments.run import run_scenario, with_controller
 from flatbrake.experiments.suite import Suite
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import Scenario
+from flatbrake.sim.metrics import ideal_stopping_distance
 
 __all__ = [
     "EXCLUDED_BY_DEFAULT",
     "IDEAL",
-    "OUTPUT_FILES",
-    "PLAUSIBLE_RATIO",
-    "TABLE_METRICS",
     "Comparison",
     "RunOutcome",
     "RunTask",
     "Runner",
     "SeriesBundle",
-    "TableMetric",
-    "TableRow",
-    "below_physical_limit",
-    "best_flags",
     "compare",
     "default_controllers",
-    "format_value",
     "process_runner",
     "resolve_controllers",
-    "results_markdown",
-    "results_table",
     "run_task",
-    "scenario_rows",
     "serial_runner",
-    "write_comparison",
 ]
 
 #: Name of the reference line ``d_ideal`` (not a controller) in tables and charts.
 IDEAL = "ideal"
 #: Registered controllers left out of the default comparison (no braking / open-loop torque).
 EXCLUDED_BY_DEFAULT: tuple[str, ...] = ("none", "constant")
-#: A run with ``d / d_ideal`` below this has beaten the physical limit (by more than the
-#: integration and sampling error of d and d_ideal): flagged and not ranked.
-PLAUSIBLE_RATIO = 0.98
-#: Top-level entries written by :func:`write_comparison`.
-OUTPUT_FILES: tuple[str, ...] = ("results.csv", "results.md", "runs", "report.html")
 
 
 # -- tasks and results -----------------------------------------------------------------
@@ -141,7 +119,7 @@ class RunOutcome:
     scenario, controller : str
         The pair.
     summary : Mapping or None
-        :func:`flatbrake.sim.metrics.summary` of the run; None if it failed.
+        :func:`flatbrake.experiments.summary.summary` of the run; None if it failed.
     series : SeriesBundle or None
         The time series; None if the simulation failed (kept if only the metrics failed).
     error : str or None
@@ -170,9 +148,6 @@ def run_task(task: RunTask) -> RunOutcome:
     A pure function of ``task`` (sensor noise is seeded by the scenario), defined at module
     level so that process pools and ``dask`` can ship it by reference.
     """
-    from flatbrake.experiments.run import run_scenario, with_controller
-    from flatbrake.sim.metrics import summary
-
     start = time.perf_counter()
     name, ctrl = task.scenario.name, task.controller
     # a failed run is a result (error row), never the end of the batch
@@ -336,8 +311,6 @@ class Comparison:
             v = (o.summary or {}).get("ideal_stopping_distance_m")
             if v is not None:
                 return float(v)
-        from flatbrake.sim.metrics import ideal_stopping_distance
-
         sc = self.suite.scenarios[self.suite.names.index(scenario)]
         try:
             return ideal_stopping_distance(sc.v0, sc.plant, sc.road, sc.surface_map(),
@@ -401,219 +374,3 @@ def _bar(total: int) -> Any:
 
     return tqdm(total=total, desc="compare", unit="run", file=sys.stderr, disable=None, leave=False,
                 dynamic_ncols=True)
-
-
-# -- tables ----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class TableMetric:
-    """A column of the readable tables.
-
-    Attributes
-    ----------
-    key : str
-        Summary key.
-    label : str
-        Column heading (with unit).
-    better : str or None
-        ``"min"`` or ``"max"``: which value is best (marked); None: not ranked.
-    digits : int
-        Decimals shown; the best value is chosen on the shown (rounded) values.
-    """
-
-    key: str
-    label: str
-    better: str | None
-    digits: int
-
-
-#: Columns of ``results.md`` and the report's tables, in order. ``max_slip`` is not ranked:
-#: a lower peak slip is not better braking (the best stop rides near the friction peak).
-TABLE_METRICS: tuple[TableMetric, ...] = (
-    TableMetric("stopping_distance_m", "stop dist. (m)", "min", 2),
-    TableMetric("distance_ratio", "d / d_ideal", "min", 3),
-    TableMetric("adhesion_utilisation", "adhesion util.", "max", 3),
-    TableMetric("wheel_lock_time_s", "lock time (s)", "min", 3),
-    TableMetric("torque_tv_nm_per_s", "torque TV (N m/s)", "min", 0),
-    TableMetric("mfdd_m_s2", "MFDD (m/s²)", "max", 2),
-    TableMetric("max_slip", "max slip", None, 3),
-)
-
-
-def format_value(value: Any, digits: int) -> str:
-    """A table cell: ``-`` for missing, fixed decimals for numbers."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, int | float):
-        return f"{float(value):.{digits}f}"
-    return str(value)
-
-
-def best_flags(values: Sequence[float | None], better: str | None, digits: int) -> list[bool]:
-    """Which values are the best of their column (ties all marked).
-
-    Values are compared as shown (rounded to ``digits``). Nothing is marked when the column
-    is not ranked, has fewer than two values, or every value ties.
-    """
-    shown = [None if v is None or not math.isfinite(float(v)) else round(float(v), digits) for v in values]
-    present = [v for v in shown if v is not None]
-    if better is None or len(present) < 2 or len(set(present)) == 1:
-        return [False] * len(values)
-    target = min(present) if better == "min" else max(present)
-    return [v is not None and v == target for v in shown]
-
-
-@dataclass(frozen=True)
-class TableRow:
-    """One line of a scenario's readable table (a controller, or the ideal reference)."""
-
-    controller: str
-    cells: tuple[str, ...]
-    best: tuple[bool, ...]
-    note: str
-
-
-def below_physical_limit(summary: Mapping[str, Any] | None) -> bool:
-    """Whether a run stopped shorter than ``PLAUSIBLE_RATIO * d_ideal`` (impossible: a model error)."""
-    ratio = (summary or {}).get("distance_ratio")
-    return ratio is not None and ratio < PLAUSIBLE_RATIO
-
-
-def _note(o: RunOutcome) -> str:
-    if o.error:
-        return o.error
-    s = o.summary or {}
-    if not s.get("stopped", True):
-        return f"no stop ({s.get('stop_reason')})"
-    if below_physical_limit(s):
-        return "shorter than d_ideal: beyond the physical limit, a plant or integration error; not ranked"
-    return ""
-
-
-def scenario_rows(cmp: Comparison, scenario: str) -> list[TableRow]:
-    """The readable table of one scenario: one row per controller, then the ``ideal`` line.
-
-    Runs that stop shorter than ``PLAUSIBLE_RATIO * d_ideal`` are shown with a note and left
-    out of the ranking: no controller can beat the peak-friction stop.
-    """
-    outs = cmp.for_scenario(scenario)
-    cols = [[(o.summary or {}).get(m.key) for o in outs] for m in TABLE_METRICS]
-    ranked = [not below_physical_limit(o.summary) for o in outs]
-    flags = [best_flags([v if r else None for v, r in zip(c, ranked, strict=True)], m.better, m.digits)
-             for c, m in zip(cols, TABLE_METRICS, strict=True)]
-    rows = []
-    for i, o in enumerate(outs):
-        cells = tuple(format_value(cols[j][i], m.digits) for j, m in enumerate(TABLE_METRICS))
-        rows.append(TableRow(o.controller, cells, tuple(f[i] for f in flags), _note(o)))
-    d = cmp.ideal_distance(scenario)
-    ideal_cells = tuple(format_value(d, m.digits) if m.key == "stopping_distance_m" else
-                        format_value(1.0 if d is not None else None, m.digits) if m.key == "distance_ratio"
-                        else "-" for m in TABLE_METRICS)
-    rows.append(TableRow(IDEAL, ideal_cells, (False,) * len(TABLE_METRICS),
-                         "reference: peak friction all the way (d_ideal)"))
-    return rows
-
-
-def results_table(cmp: Comparison) -> tuple[list[str], list[list[Any]]]:
-    """Header and rows of ``results.csv``: ``scenario, controller``, every summary key, ``error``."""
-    keys = list(cmp.metric_keys())
-    header = ["scenario", "controller", *keys, "error"]
-    rows = []
-    for o in cmp.outcomes:
-        s = o.summary or {}
-        rows.append([o.scenario, o.controller, *(s.get(k) for k in keys), o.error or ""])
-    return header, rows
-
-
-def _csv_text(cmp: Comparison) -> str:
-    header, rows = results_table(cmp)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for row in rows:
-        w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in row])
-    return buf.getvalue()
-
-
-def _md_escape(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
-
-
-def results_markdown(cmp: Comparison) -> str:
-    """Readable tables, one per scenario, best value per metric in **bold**."""
-    lines = [f"# flatbrake compare: suite `{cmp.suite.name}`", "",
-             f"Controllers: {', '.join(cmp.controllers)}; `{IDEAL}` = d_ideal, the stop at peak friction "
-             "all the way (reference, not a controller). Best value per scenario and metric in **bold** "
-             "(max slip not ranked).", ""]
-    heads = ["controller", *(m.label for m in TABLE_METRICS), "note"]
-    for sc in cmp.suite.scenarios:
-        lines += [f"## {sc.name}", "", _md_escape(sc.description), ""]
-        lines.append("| " + " | ".join(heads) + " |")
-        lines.append("|" + "|".join([":--"] + ["--:"] * len(TABLE_METRICS) + [":--"]) + "|")
-        for row in scenario_rows(cmp, sc.name):
-            cells = [f"**{c}**" if b else c for c, b in zip(row.cells, row.best, strict=True)]
-            lines.append("| " + " | ".join([row.controller, *cells, _md_escape(row.note)]) + " |")
-        lines.append("")
-    if cmp.errors:
-        lines += [f"{len(cmp.errors)} of {len(cmp.outcomes)} runs failed (see the note column).", ""]
-    return "\n".join(lines)
-
-
-# -- files -----------------------------------------------------------------------------
-def _safe_name(name: str) -> str:
-    keep = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
-    return keep.strip(".") or "_"
-
-
-def _write_all(cmp: Comparison, folder: Path, *, report: bool) -> list[str]:
-    (folder / "results.csv").write_text(_csv_text(cmp), encoding="utf-8")
-    (folder / "results.md").write_text(results_markdown(cmp), encoding="utf-8")
-    runs = folder / "runs"
-    runs.mkdir()
-    for o in cmp.outcomes:
-        if o.series is not None:
-            d = runs / _safe_name(o.scenario)
-            d.mkdir(exist_ok=True)
-            # gzip: the standard suite's series are ~0.5 GB as plain text, ~10x less compressed
-            o.series.write_csv(d / f"{_safe_name(o.controller)}.csv.gz")
-    names = ["results.csv", "results.md", "runs"]
-    if report:
-        from flatbrake.report.html import render_report
-
-        (folder / "report.html").write_text(render_report(cmp), encoding="utf-8")
-        names.append("report.html")
-    return names
-
-
-def write_comparison(cmp: Comparison, out_dir: str | Path, *, report: bool = True) -> Path:
-    """Write ``results.csv``, ``results.md``, ``runs/`` and (``report``) ``report.html``.
-
-    Everything is written into a temporary folder next to ``out_dir`` first. A new
-    ``out_dir`` is that folder renamed (one atomic step); in an existing one each entry is
-    replaced (files by :func:`os.replace`, ``runs/`` by two renames) and other files are
-    left alone. On any error the temporary folder is removed and ``out_dir`` is unchanged.
-    """
-    out = Path(out_dir).expanduser().absolute()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"--out {out} exists and is not a directory")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        names = _write_all(cmp, tmp, report=report)
-        if not out.exists():
-            os.rename(tmp, out)
-            return out
-        for name in names:
-            src, dst = tmp / name, out / name
-            if src.is_dir():
-                old = tmp / f".old-{name}"
-                if dst.exists():
-                    os.rename(dst, old)
-                os.rename(src, dst)
-            else:
-                os.replace(src, dst)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-    return out

@@ -19,6 +19,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from flatbrake.experiments.compare import IDEAL
+from flatbrake.report.tables import PLAUSIBLE_RATIO, TABLE_METRICS, best_flags, format_value, scenario_rows
+
 if TYPE_CHECKING:
     from flatbrake.experiments.compare import Comparison
 
@@ -103,8 +106,6 @@ def _scenario_settings(sc: Any) -> str:
 
 
 def _metrics_table(cmp: Comparison, scenario: str) -> str:
-    from flatbrake.experiments.compare import IDEAL, TABLE_METRICS, scenario_rows
-
     head = "".join(f"<th>{_e(m.label)}</th>" for m in TABLE_METRICS)
     out = [f'<table class="metrics" data-scenario="{_e(scenario)}"><thead><tr><th>controller</th>{head}'
            "<th>note</th></tr></thead><tbody>"]
@@ -128,8 +129,6 @@ def _is_error(cmp: Comparison, scenario: str, controller: str) -> bool:
 
 def _overview_table(cmp: Comparison) -> str:
     """Scenario rows x controller columns of ``d / d_ideal``, best per scenario marked."""
-    from flatbrake.experiments.compare import IDEAL, PLAUSIBLE_RATIO, best_flags, format_value
-
     ratio = cmp.metric("distance_ratio")
     head = "".join(f"<th>{_e(c)}</th>" for c in cmp.controllers)
     out = [f'<table class="metrics overview"><thead><tr><th>scenario</th>{head}<th>{IDEAL} d_ideal (m)</th>'

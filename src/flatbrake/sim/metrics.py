@@ -1,11 +1,13 @@
-"""Metrics of a braking run (SPEC §7.2): pure functions of a :class:`SimulationResult`.
+"""Metrics of a braking run (``docs/metrics.md``): pure functions of a :class:`SimulationResult`.
 
 A result is read through its named series only: ``t``; ``vehicle['x' | 'vx' | 'decel' |
 'decel_request']``; ``wheels['omega' | 'wheel_speed' | 'slip' | 'brake_torque']`` (each
 ``(n, n_wheels)``; ``wheels['locked']`` is used when present); ``meta['v0' | 'stop_time' |
 'stop_reason']`` and ``stopped``. Definitions, windows and thresholds are in
 ``docs/metrics.md``. Metrics that do not apply to a run (no stop, speed window never passed)
-are ``None``; :func:`summary` never returns NaN, so its dict is valid JSON.
+are ``None``. Inputs that need more than the result (the physical limit's tyre and road, the
+peak slip along the road, k_M of the R13-H sweep) are explicit arguments: the summary of a
+scenario's run that gathers them is :func:`flatbrake.experiments.summary.summary`.
 
 Physical limit (:func:`ideal_stopping_distance`):
 
@@ -20,17 +22,14 @@ road, each segment on its own surface.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from flatbrake.constants import KMH
 from flatbrake.tyre.lugre import LuGreParams, lumped_steady_force_per_load
 from flatbrake.vehicle.params import QuarterCarParams, RoadParams
-
-if TYPE_CHECKING:
-    from flatbrake.io.scenario import Scenario
 
 __all__ = [
     "LOCK_SPEED",
@@ -39,15 +38,13 @@ __all__ = [
     "braking_window",
     "crossing_time",
     "decel_tracking_error",
-    "format_summary",
     "ideal_stopping_distance",
+    "initial_speed",
     "mfdd",
     "peak_mu",
-    "peak_slip",
     "slip_statistics",
     "stopping_distance",
     "stopping_time",
-    "summary",
     "time_above_peak_slip",
     "torque_smoothness",
     "wheel_lock_time",
@@ -72,7 +69,8 @@ def _wheel(result: Any, key: str) -> np.ndarray:
     return a.reshape(len(result.t), -1)
 
 
-def _v0(result: Any) -> float:
+def initial_speed(result: Any) -> float:
+    """Speed (m/s) at the start of the run: ``meta['v0']``, else the first recorded ``vx``."""
     v0 = result.meta.get("v0") if hasattr(result, "meta") else None
     return float(v0) if v0 is not None and math.isfinite(float(v0)) else float(_vx(result)[0])
 
@@ -159,7 +157,7 @@ def mfdd(result: Any) -> float | None:
     :math:`v_b = 0.8 v_0`, :math:`v_e = 0.1 v_0`, :math:`s_b, s_e` the distances at
     which they are reached. None if the run does not reach ``0.1 v0``.
     """
-    v0 = _v0(result)
+    v0 = initial_speed(result)
     t = np.asarray(result.t, dtype=float)
     x = np.asarray(result.vehicle["x"], dtype=float)
     vx = _vx(result)
@@ -379,107 +377,3 @@ def ideal_stopping_distance(
         speed = float(np.interp(d_in - length, d_tab, v))
         x = starts[j + 1]
     raise AssertionError("unreachable: the last segment is unbounded")
-
-
-def peak_slip(result: Any, scenario: Scenario) -> np.ndarray:
-    """Peak slip of the surface under the car at each sample, shape ``(n, n_wheels)``."""
-    t = np.asarray(result.t, dtype=float)
-    x = np.asarray(result.vehicle["x"], dtype=float)
-    vx = np.maximum(_vx(result), 1e-3)
-    surfaces = scenario.surface_map()
-    fn = scenario.plant.normal_load
-    ideal = scenario.tyre.kind == "lugre-ideal"
-    starts = np.array([s.start for s in scenario.road.segments])
-    seg = np.clip(np.searchsorted(starts, x, side="right") - 1, 0, len(starts) - 1)
-    out = np.empty_like(vx)
-    grid = np.linspace(0.0, max(float(np.max(vx)), 1e-3) * 1.001, 200)
-    for j, s in enumerate(scenario.road.segments):
-        sel = seg == j
-        if sel.any():
-            _, kp = peak_mu(surfaces[s.surface], np.maximum(grid, 1e-3), fn, ideal=ideal)
-            out[sel] = np.interp(vx[sel], grid, kp)
-    return np.repeat(out[:, None], _wheel(result, "slip").shape[1], axis=1) if t.size else out
-
-
-# -- summary ---------------------------------------------------------------------------
-def _clean(value: Any) -> Any:
-    if isinstance(value, float | np.floating):
-        f = float(value)
-        return f if math.isfinite(f) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
-def summary(result: Any, scenario: Scenario | None = None, *, adhesion: bool = True,
-            k_m: float | None = None) -> dict[str, Any]:
-    """All metrics of a run, keys with units, JSON-safe (None instead of NaN).
-
-    Parameters
-    ----------
-    result : SimulationResult
-        The run.
-    scenario : Scenario, optional
-        Needed for the physical limit, the peak-slip time and ``k_m``; without it those are None.
-    adhesion : bool
-        Compute ``k_m`` (a cached constant-torque sweep, :func:`flatbrake.experiments.adhesion.k_m_for`)
-        when the run passes 45 -> 15 km/h. False skips it (``k_m`` None unless given).
-    k_m : float, optional
-        A known k_M for this plant and surface (skips the sweep).
-    """
-    from flatbrake.experiments import adhesion as adh
-
-    d = stopping_distance(result)
-    rms_e, max_e = decel_tracking_error(result)
-    max_slip, rms_slip = slip_statistics(result)
-    tv, max_rate, changes = torque_smoothness(result)
-    out: dict[str, Any] = {
-        "stopped": bool(getattr(result, "stopped", False)),
-        "stop_reason": result.meta.get("stop_reason"),
-        "initial_speed_m_s": _v0(result),
-        "stopping_distance_m": d,
-        "stopping_time_s": stopping_time(result),
-        "ideal_stopping_distance_m": None,
-        "distance_ratio": None,
-        "mfdd_m_s2": mfdd(result),
-        "decel_rms_error_m_s2": rms_e,
-        "decel_max_error_m_s2": max_e,
-        "max_slip": max_slip,
-        "rms_slip": rms_slip,
-        "time_above_peak_slip_s": None,
-        "wheel_lock_time_s": wheel_lock_time(result),
-        "torque_tv_nm_per_s": tv,
-        "max_torque_rate_nm_per_s": max_rate,
-        "torque_rate_sign_changes": changes,
-        "z_al": adh.z_al(result),
-        "k_m": k_m,
-        "adhesion_utilisation": None,
-    }
-    if scenario is not None:
-        t = np.asarray(result.t, dtype=float)
-        x0 = _interp(t, np.asarray(result.vehicle["x"], dtype=float), braking_start(result))
-        v_b = _interp(t, _vx(result), braking_start(result))
-        d_ideal = ideal_stopping_distance(v_b, scenario.plant, scenario.road, scenario.surface_map(),
-                                          ideal_tyre=scenario.tyre.kind == "lugre-ideal", x_start=x0)
-        out["ideal_stopping_distance_m"] = d_ideal
-        out["distance_ratio"] = d / d_ideal if d is not None else None
-        out["time_above_peak_slip_s"] = time_above_peak_slip(result, peak_slip(result, scenario))
-        if out["z_al"] is not None and k_m is None and adhesion:
-            out["k_m"] = adh.k_m_for(scenario, result)
-    if out["z_al"] is not None and out["k_m"]:
-        out["adhesion_utilisation"] = out["z_al"] / out["k_m"]
-    return {k: _clean(v) for k, v in out.items()}
-
-
-def format_summary(summary_dict: Mapping[str, Any], keys: Sequence[str] | None = None) -> str:
-    """The summary as an aligned two-column text table (for the command line)."""
-    keys = list(keys) if keys is not None else list(summary_dict)
-    width = max(len(k) for k in keys)
-    lines = []
-    for k in keys:
-        v = summary_dict.get(k)
-        txt = "-" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
-        lines.append(f"{k:<{width}}  {txt}")
-    return "\n".join(lines)

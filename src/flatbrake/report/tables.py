@@ -1,0 +1,209 @@
+"""Readable tables of results: the per-scenario tables of ``flatbrake compare`` (markdown, CSV)
+and the summary of one run as text.
+
+The best value of each ranked metric is marked; runs that stop shorter than
+``PLAUSIBLE_RATIO * d_ideal`` (which no controller can do: a plant or integration error)
+are flagged and left out of the ranking. The same rows feed ``results.md``, ``results.csv``
+and the HTML report (:mod:`flatbrake.report.html`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from flatbrake.experiments.compare import IDEAL, Comparison, RunOutcome
+
+__all__ = [
+    "PLAUSIBLE_RATIO",
+    "TABLE_METRICS",
+    "TableMetric",
+    "TableRow",
+    "below_physical_limit",
+    "best_flags",
+    "format_summary",
+    "format_value",
+    "results_csv",
+    "results_markdown",
+    "results_table",
+    "scenario_rows",
+]
+
+#: A run with ``d / d_ideal`` below this has beaten the physical limit (by more than the
+#: integration and sampling error of d and d_ideal): flagged and not ranked.
+PLAUSIBLE_RATIO = 0.98
+
+
+# -- comparison tables -----------------------------------------------------------------
+@dataclass(frozen=True)
+class TableMetric:
+    """A column of the readable tables.
+
+    Attributes
+    ----------
+    key : str
+        Summary key.
+    label : str
+        Column heading (with unit).
+    better : str or None
+        ``"min"`` or ``"max"``: which value is best (marked); None: not ranked.
+    digits : int
+        Decimals shown; the best value is chosen on the shown (rounded) values.
+    """
+
+    key: str
+    label: str
+    better: str | None
+    digits: int
+
+
+#: Columns of ``results.md`` and the report's tables, in order. ``max_slip`` is not ranked:
+#: a lower peak slip is not better braking (the best stop rides near the friction peak).
+TABLE_METRICS: tuple[TableMetric, ...] = (
+    TableMetric("stopping_distance_m", "stop dist. (m)", "min", 2),
+    TableMetric("distance_ratio", "d / d_ideal", "min", 3),
+    TableMetric("adhesion_utilisation", "adhesion util.", "max", 3),
+    TableMetric("wheel_lock_time_s", "lock time (s)", "min", 3),
+    TableMetric("torque_tv_nm_per_s", "torque TV (N m/s)", "min", 0),
+    TableMetric("mfdd_m_s2", "MFDD (m/s²)", "max", 2),
+    TableMetric("max_slip", "max slip", None, 3),
+)
+
+
+def format_value(value: Any, digits: int) -> str:
+    """A table cell: ``-`` for missing, fixed decimals for numbers."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, int | float):
+        return f"{float(value):.{digits}f}"
+    return str(value)
+
+
+def best_flags(values: Sequence[float | None], better: str | None, digits: int) -> list[bool]:
+    """Which values are the best of their column (ties all marked).
+
+    Values are compared as shown (rounded to ``digits``). Nothing is marked when the column
+    is not ranked, has fewer than two values, or every value ties.
+    """
+    shown = [None if v is None or not math.isfinite(float(v)) else round(float(v), digits) for v in values]
+    present = [v for v in shown if v is not None]
+    if better is None or len(present) < 2 or len(set(present)) == 1:
+        return [False] * len(values)
+    target = min(present) if better == "min" else max(present)
+    return [v is not None and v == target for v in shown]
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One line of a scenario's readable table (a controller, or the ideal reference)."""
+
+    controller: str
+    cells: tuple[str, ...]
+    best: tuple[bool, ...]
+    note: str
+
+
+def below_physical_limit(summary: Mapping[str, Any] | None) -> bool:
+    """Whether a run stopped shorter than ``PLAUSIBLE_RATIO * d_ideal`` (impossible: a model error)."""
+    ratio = (summary or {}).get("distance_ratio")
+    return ratio is not None and ratio < PLAUSIBLE_RATIO
+
+
+def _note(o: RunOutcome) -> str:
+    if o.error:
+        return o.error
+    s = o.summary or {}
+    if not s.get("stopped", True):
+        return f"no stop ({s.get('stop_reason')})"
+    if below_physical_limit(s):
+        return "shorter than d_ideal: beyond the physical limit, a plant or integration error; not ranked"
+    return ""
+
+
+def scenario_rows(cmp: Comparison, scenario: str) -> list[TableRow]:
+    """The readable table of one scenario: one row per controller, then the ``ideal`` line.
+
+    Runs that stop shorter than ``PLAUSIBLE_RATIO * d_ideal`` are shown with a note and left
+    out of the ranking: no controller can beat the peak-friction stop.
+    """
+    outs = cmp.for_scenario(scenario)
+    cols = [[(o.summary or {}).get(m.key) for o in outs] for m in TABLE_METRICS]
+    ranked = [not below_physical_limit(o.summary) for o in outs]
+    flags = [best_flags([v if r else None for v, r in zip(c, ranked, strict=True)], m.better, m.digits)
+             for c, m in zip(cols, TABLE_METRICS, strict=True)]
+    rows = []
+    for i, o in enumerate(outs):
+        cells = tuple(format_value(cols[j][i], m.digits) for j, m in enumerate(TABLE_METRICS))
+        rows.append(TableRow(o.controller, cells, tuple(f[i] for f in flags), _note(o)))
+    d = cmp.ideal_distance(scenario)
+    ideal_cells = tuple(format_value(d, m.digits) if m.key == "stopping_distance_m" else
+                        format_value(1.0 if d is not None else None, m.digits) if m.key == "distance_ratio"
+                        else "-" for m in TABLE_METRICS)
+    rows.append(TableRow(IDEAL, ideal_cells, (False,) * len(TABLE_METRICS),
+                         "reference: peak friction all the way (d_ideal)"))
+    return rows
+
+
+def results_table(cmp: Comparison) -> tuple[list[str], list[list[Any]]]:
+    """Header and rows of ``results.csv``: ``scenario, controller``, every summary key, ``error``."""
+    keys = list(cmp.metric_keys())
+    header = ["scenario", "controller", *keys, "error"]
+    rows = []
+    for o in cmp.outcomes:
+        s = o.summary or {}
+        rows.append([o.scenario, o.controller, *(s.get(k) for k in keys), o.error or ""])
+    return header, rows
+
+
+def results_csv(cmp: Comparison) -> str:
+    """The text of ``results.csv`` (:func:`results_table`; floats as :func:`repr`, exact)."""
+    header, rows = results_table(cmp)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in row])
+    return buf.getvalue()
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def results_markdown(cmp: Comparison) -> str:
+    """Readable tables, one per scenario, best value per metric in **bold**."""
+    lines = [f"# flatbrake compare: suite `{cmp.suite.name}`", "",
+             f"Controllers: {', '.join(cmp.controllers)}; `{IDEAL}` = d_ideal, the stop at peak friction "
+             "all the way (reference, not a controller). Best value per scenario and metric in **bold** "
+             "(max slip not ranked).", ""]
+    heads = ["controller", *(m.label for m in TABLE_METRICS), "note"]
+    for sc in cmp.suite.scenarios:
+        lines += [f"## {sc.name}", "", _md_escape(sc.description), ""]
+        lines.append("| " + " | ".join(heads) + " |")
+        lines.append("|" + "|".join([":--"] + ["--:"] * len(TABLE_METRICS) + [":--"]) + "|")
+        for row in scenario_rows(cmp, sc.name):
+            cells = [f"**{c}**" if b else c for c, b in zip(row.cells, row.best, strict=True)]
+            lines.append("| " + " | ".join([row.controller, *cells, _md_escape(row.note)]) + " |")
+        lines.append("")
+    if cmp.errors:
+        lines += [f"{len(cmp.errors)} of {len(cmp.outcomes)} runs failed (see the note column).", ""]
+    return "\n".join(lines)
+
+
+# -- one run ---------------------------------------------------------------------------
+def format_summary(summary_dict: Mapping[str, Any], keys: Sequence[str] | None = None) -> str:
+    """The summary of one run as an aligned two-column text table (for the command line)."""
+    keys = list(keys) if keys is not None else list(summary_dict)
+    width = max(len(k) for k in keys)
+    lines = []
+    for k in keys:
+        v = summary_dict.get(k)
+        txt = "-" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
+        lines.append(f"{k:<{width}}  {txt}")
+    return "\n".join(lines)
