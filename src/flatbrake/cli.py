@@ -369,9 +369,8 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     Writes OUT/timeseries.csv (SI units), OUT/summary.json (metrics, units in the key
     names) and OUT/plots.png; prints the summary.
     """
-    from flatbrake.experiments.run import run_scenario, with_controller
+    from flatbrake.experiments.run import load_scenario, run_scenario, with_controller
     from flatbrake.experiments.summary import summary
-    from flatbrake.io.scenario import load_scenario
     from flatbrake.report.tables import format_summary
     from flatbrake.sim.output import write_outputs
 
@@ -412,9 +411,9 @@ def scenarios_list() -> None:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a value first.")
 def scenarios_show(name: str, overrides: tuple[str, ...]) -> None:
     """Print a scenario in full as TOML: every plant and controller parameter, for copying."""
-    from flatbrake.io.scenario import load_scenario, scenario_to_toml
+    from flatbrake.experiments.run import load_scenario, scenario_toml
 
-    click.echo(scenario_to_toml(load_scenario(name, overrides=overrides)), nl=False)
+    click.echo(scenario_toml(load_scenario(name, overrides=overrides)), nl=False)
 
 
 # --------------------------------------------------------------------------------------

@@ -236,7 +236,7 @@ def test_overrides() -> None:
                              "road.segments[0].surface=ice",
                              "sensors.teeth=48", 'description="x y"'])
     assert s2.plant.mass == 420.0
-    assert s2.controller.mapping() == {"torque": 900.0, "ramp_time": 0.0}
+    assert s2.controller.mapping() == {"torque": 900.0}
     assert s2.road.segments[0].surface == "ice" and "ice" in s2.surface_map()
     assert s2.sensors.teeth == 48 and s2.description == "x y"
     assert s.plant.mass == 400.0   # the original is unchanged
@@ -287,36 +287,19 @@ def test_scenario_default_object_is_valid() -> None:
     assert scenario_to_dict(s)["plant"]["model"] == "rigid-wheel"
 
 
-# -- controller tables (nested parameter groups) ---------------------------------------
-def test_nested_controller_tables_load_override_and_round_trip() -> None:
-    s = load_scenario("nominal-emergency-dry", overrides=["controller.params.filter.omega=30",
-                                                          "controller.params.model.mu_factor=0.9",
-                                                          "controller.params.model.tyre.kappa=3.5"])
-    assert s.controller.name == "flatness"
-    m = s.controller.mapping()
-    assert m["filter"] == {"order": 3, "omega": 30.0}
-    assert m["model"]["mu_factor"] == 0.9 and m["model"]["tyre"]["kappa"] == 3.5
-    assert m["inner"]["kind"] == "pi" and m["switch"]["kind"] == "model"  # defaults filled in
+# -- the controller table: raw, resolved above the schema ------------------------------
+def test_controller_table_is_kept_raw() -> None:
+    """The schema knows no controller: the table is stored as given, nested tables included."""
+    s = load_scenario("emergency-dry", overrides=["controller.name=no-such-controller",
+                                                  "controller.params.filter.omega=30"])
+    assert s.controller.name == "no-such-controller"
+    assert s.controller.mapping() == {"filter": {"omega": 30.0}}
     text = scenario_to_toml(s)
-    assert "[controller.params.model.tyre]" in text and "\nomega = 30.0  # rad/s" in text
+    assert "[controller.params.filter]" in text
     assert scenario_from_dict(tomllib.loads(text)) == s
     assert hash(s) == hash(scenario_from_dict(tomllib.loads(text)))
 
 
-@pytest.mark.parametrize(("override", "match"), [
-    ("controller.params.filter.omeg=30", r"controller\.params\.filter: unknown key\(s\) omeg"),
-    ("controller.params.model.tyre.mu_s=-1", r"controller\.params\.model\.tyre\.mu_s = -1\.0 is outside"),
-    ("controller.params.model.mu_factor=9",
-     r"controller\.params\.model\.mu_factor = 9\.0 is outside .*\[0\.2, 5\]"),
-    ("controller.params.inner.kind=pid", r"controller\.params\.inner\.kind = 'pid' is not one of"),
-    ("controller.params.model.surface=mud", r"controller\.params\.model\.surface = 'mud' is not a built-in"),
-    ("controller.params.filter.omega=nan", r"controller\.params\.filter\.omega"),
-])
-def test_nested_controller_errors_name_the_key_path(override: str, match: str) -> None:
-    with pytest.raises(ScenarioError, match=match):
-        load_scenario("emergency-dry", overrides=[override])
-
-
 def test_changing_the_controller_resets_its_parameters() -> None:
     s = load_scenario("emergency-dry", overrides=["controller.params.torque=900", "controller.name=constant"])
-    assert s.controller.mapping() == {"torque": 900.0, "ramp_time": 0.0}
+    assert s.controller.mapping() == {"torque": 900.0}

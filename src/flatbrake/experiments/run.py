@@ -1,7 +1,15 @@
 """Run a scenario: build plant, road, actuator, sensors and controller, then simulate.
 
-This is the glue between :mod:`flatbrake.io.scenario` and :func:`flatbrake.sim.simulator.simulate`;
-the command line's ``simulate`` and the suite runners call :func:`run_scenario`.
+This is the glue between the scenario schema (:mod:`flatbrake.io.scenario`), the
+controller registry and :func:`flatbrake.sim.simulator.simulate`; the command line's
+``simulate`` and the suite runners call :func:`run_scenario`.
+
+The schema keeps the controller's parameters as a raw table; :func:`resolve_controller`
+checks the name and the parameters against the registry and fills in the defaults. It runs
+when a run is built, when a scenario is loaded here (:func:`load_scenario`) and when a
+controller is swapped in (:func:`with_controller`), so that a misspelt key is reported on
+load and ``flatbrake scenarios show`` prints every controller parameter
+(:func:`scenario_toml`).
 """
 
 from __future__ import annotations
@@ -13,16 +21,18 @@ from typing import Any
 
 from flatbrake.control.model import ControllerModelParams
 from flatbrake.errors import ParameterError, ScenarioError
+from flatbrake.io import scenario as schema
 from flatbrake.io.scenario import (
+    ControllerSection,
     Scenario,
     apply_overrides,
-    load_scenario,
     scenario_from_dict,
     scenario_to_dict,
+    scenario_to_toml,
 )
 
-__all__ = ["RunSetup", "build_run", "nominal_controller_model", "plant_kind", "run_scenario",
-           "with_controller"]
+__all__ = ["RunSetup", "build_run", "load_scenario", "nominal_controller_model", "plant_kind",
+           "resolve_controller", "run_scenario", "scenario_toml", "with_controller"]
 
 #: Scenario ``plant.model`` -> ``make_plant`` kind.
 _PLANT_KINDS = {"rigid-wheel": "quarter-car", "rigid-ring": "rigid-ring"}
@@ -43,13 +53,69 @@ class RunSetup:
     road: Any
 
 
+def resolve_controller(scenario: Scenario) -> Scenario:
+    """``scenario`` with its controller checked against the registry and every parameter filled in.
+
+    Raises
+    ------
+    ScenarioError
+        An unknown controller name (the registered ones listed), or a parameter the
+        controller does not accept (its key path named, e.g. ``controller.params.filter``).
+    """
+    from flatbrake.control.registry import CONTROLLERS
+
+    section = scenario.controller
+    cls = CONTROLLERS.get(section.name)
+    if cls is None:
+        raise ScenarioError(f"controller.name = {section.name!r} is not one of: {', '.join(CONTROLLERS)}")
+    try:
+        params = cls.Params.from_dict(section.mapping(), where="controller.params")
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    resolved = ControllerSection.from_dict({"name": section.name, "params": params.to_dict()})
+    return scenario if resolved == section else scenario.replace(controller=resolved)
+
+
+def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) -> Scenario:
+    """Load a scenario (:func:`flatbrake.io.scenario.load_scenario`) and resolve its controller.
+
+    The built-in scenario or scenario file as the schema reads it, then
+    :func:`resolve_controller`: the form the command line and :func:`flatbrake.load_scenario`
+    give.
+
+    Raises
+    ------
+    ScenarioError
+        Everything the schema reports, and an unknown controller or controller parameter
+        (prefixed by the file).
+    """
+    sc = schema.load_scenario(name_or_path, overrides=overrides)
+    try:
+        return resolve_controller(sc)
+    except ScenarioError as exc:
+        source = str(name_or_path)
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def scenario_toml(scenario: Scenario) -> str:
+    """The scenario as commented TOML, every controller parameter written out.
+
+    :func:`flatbrake.io.scenario.scenario_to_toml` of the resolved scenario, the controller's
+    keys commented with their unit, range and meaning from its parameter class.
+    """
+    from flatbrake.control.registry import CONTROLLERS
+
+    sc = resolve_controller(scenario)
+    return scenario_to_toml(sc, controller_params=CONTROLLERS[sc.controller.name].Params)
+
+
 def with_controller(scenario: Scenario, name: str, params: dict[str, Any] | None = None) -> Scenario:
-    """Copy of ``scenario`` with another controller (its parameters reset unless given)."""
+    """Copy of ``scenario`` with another controller, resolved (its parameters reset unless given)."""
     if name == scenario.controller.name and params is None:
         return scenario
     data = scenario_to_dict(scenario)
     data["controller"] = {"name": name, "params": dict(params or {})}
-    return scenario_from_dict(data)
+    return resolve_controller(scenario_from_dict(data))
 
 
 def build_run(scenario: Scenario, *, controller: Any = None) -> RunSetup:
@@ -80,6 +146,7 @@ def build_run(scenario: Scenario, *, controller: Any = None) -> RunSetup:
     except ParameterError as exc:
         raise ScenarioError(f"scenario {scenario.name}: {exc}") from None
     if controller is None:
+        scenario = resolve_controller(scenario)
         env = controller_env(plant, scenario.sim, scenario.actuator)
         try:
             controller = make_controller(scenario.controller.name, scenario.controller.mapping(), env)

@@ -2,8 +2,8 @@
 
 A suite is given as one of
 
-* ``"standard"`` -- the built-in suite of SPEC §7.1 (:data:`STANDARD_SCENARIOS`, plus the
-  Simulink ABS demo scenarios when they are installed);
+* ``"standard"`` -- the built-in suite of ``docs/scenarios.md`` (:data:`STANDARD_SCENARIOS`,
+  plus the Simulink ABS demo scenarios when they are installed);
 * a suite file -- a text file with one scenario name or scenario file per line (``#``
   starts a comment; relative paths resolve against the suite file's folder), or a TOML
   file with a top-level array ``scenarios = [...]`` of the same entries (and an optional
@@ -21,7 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from flatbrake.errors import ScenarioError
-from flatbrake.io.scenario import Scenario, list_scenarios, load_scenario
+from flatbrake.experiments.run import load_scenario
+from flatbrake.io.scenario import Scenario, list_scenarios
 
 __all__ = [
     "OPTIONAL_STANDARD_PREFIXES",
@@ -34,7 +35,7 @@ __all__ = [
 
 _SURFACES = ("dry", "wet", "snow", "ice")
 
-#: The built-in scenarios of the standard suite (issue 6 acceptance, SPEC §7.1), in report order.
+#: The built-in scenarios of the standard suite (``docs/scenarios.md``), in report order.
 STANDARD_SCENARIOS: tuple[str, ...] = (
     *(f"emergency-{s}" for s in _SURFACES),
     *(f"comfort-{s}" for s in _SURFACES),
@@ -47,7 +48,7 @@ STANDARD_SCENARIOS: tuple[str, ...] = (
 )
 
 #: Built-in scenarios whose name starts with one of these join the standard suite when they
-#: exist (the Simulink ABS demo plant and its physically consistent variant, issue 6).
+#: exist (the Simulink ABS demo plant and its physically consistent variant).
 OPTIONAL_STANDARD_PREFIXES: tuple[str, ...] = ("simulink-abs-demo",)
 
 #: Named suites understood by :func:`load_suite`.

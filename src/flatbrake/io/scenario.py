@@ -1,6 +1,6 @@
 """Scenarios: a braking manoeuvre with its plant, tyre, road, actuator, sensors and controller.
 
-A :class:`Scenario` is a frozen, validated parameter tree (SPEC §7.1, §8) read from TOML.
+A :class:`Scenario` is a frozen, validated parameter tree (``docs/scenarios.md``) read from TOML.
 One scenario is one run: the simulator's input is a pure function of it (noise is seeded),
 so it can be shipped to another process unchanged.
 
@@ -59,7 +59,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.resources
-import importlib.util
 import math
 import re
 import tomllib
@@ -214,9 +213,9 @@ class ControllerSection(Params):
 
     ``params`` is kept as sorted ``(key, value)`` pairs so the section stays hashable;
     nested tables (``[controller.params.filter]``, ``[controller.params.model.tyre]``) are
-    kept the same way, recursively. The controller validates them against its parameter
-    class on load (unknown keys rejected with their path) and when it is built
-    (:func:`flatbrake.control.registry.make_controller`).
+    kept the same way, recursively. The schema checks only that they are plain values; the
+    name and the parameters are checked against the controller registry, and the defaults
+    filled in, when the run is built (:func:`flatbrake.experiments.run.resolve_controller`).
     """
 
     label = "controller"
@@ -275,7 +274,7 @@ def _check_plain(where: str, value: Any) -> None:
 
 @dataclass(frozen=True)
 class Scenario(Params):
-    """A complete braking scenario (SPEC §7.1). See the module docstring for the file layout.
+    """A complete braking scenario (``docs/scenarios.md``). See the module docstring for the file layout.
 
     Attributes
     ----------
@@ -365,40 +364,19 @@ class Scenario(Params):
 
 
 # -- surfaces --------------------------------------------------------------------------
-#: TEMPORARY (until :mod:`flatbrake.tyre.surfaces` exists): SPEC §2.5a scaling of set B's
-#: mu_c and mu_s per surface. Used only when that module cannot be found.
-_TEMPORARY_SURFACE_SCALE: Mapping[str, float] = {"dry": 1.0, "wet": 0.65, "snow": 0.3, "ice": 0.1}
-
-
-def _temporary_surface_params(name: str) -> LuGreParams:
-    """TEMPORARY fallback: set B with mu_c, mu_s scaled by 1 / 0.65 / 0.3 / 0.1 (SPEC §2.5a)."""
-    scale = _TEMPORARY_SURFACE_SCALE[name]
-    return LUGRE_SET_B.replace(mu_c=LUGRE_SET_B.mu_c * scale, mu_s=LUGRE_SET_B.mu_s * scale)
-
-
-def _surfaces_module() -> Any:
-    if importlib.util.find_spec("flatbrake.tyre.surfaces") is None:
-        return None
-    import flatbrake.tyre.surfaces as mod
-
-    return mod
-
-
 def builtin_surface_names() -> tuple[str, ...]:
     """Names of the built-in road surfaces."""
-    mod = _surfaces_module()
-    if mod is not None and hasattr(mod, "SURFACES"):
-        return tuple(mod.SURFACES)
-    return tuple(_TEMPORARY_SURFACE_SCALE)
+    from flatbrake.tyre.surfaces import SURFACES
+
+    return tuple(SURFACES)
 
 
 def builtin_surface(name: str) -> LuGreParams | None:
     """LuGre parameters of built-in surface ``name`` (None if there is no such surface)."""
-    mod = _surfaces_module()
-    if mod is None:
-        return _temporary_surface_params(name) if name in _TEMPORARY_SURFACE_SCALE else None
+    from flatbrake.tyre.surfaces import surface_params
+
     try:
-        return mod.surface_params(name)
+        return surface_params(name)
     except (FlatbrakeError, KeyError):
         return None
 
@@ -713,7 +691,7 @@ def scenario_from_dict(
         raw = _prepare(_apply_dict_overrides(raw, overrides), bdir, final=True)
         _check_required(raw)
         _check_finite(raw, "")
-        return _resolve_controller(Scenario.from_dict(raw))
+        return Scenario.from_dict(raw)
     except ParameterError as exc:
         msg = str(exc)
         if msg.startswith("scenario."):
@@ -721,27 +699,6 @@ def scenario_from_dict(
         raise ScenarioError(where + msg) from None
     except ScenarioError as exc:
         raise ScenarioError(where + str(exc)) from None
-
-
-def _resolve_controller(scenario: Scenario) -> Scenario:
-    """Check the controller name and parameters against the registry; fill in the defaults.
-
-    So that ``scenarios show`` prints every controller parameter and a misspelt key is
-    caught on load, not at run time.
-    """
-    if importlib.util.find_spec("flatbrake.control.registry") is None:
-        return scenario
-    from flatbrake.control.registry import CONTROLLERS
-
-    section = scenario.controller
-    cls = CONTROLLERS.get(section.name)
-    if cls is None:
-        raise ScenarioError(f"controller.name = {section.name!r} is not one of: {', '.join(CONTROLLERS)}")
-    params = cls.Params.from_dict(section.mapping(), where="controller.params")
-    items = tuple(sorted((k, _freeze(v)) for k, v in params.to_dict().items()))
-    if items == section.params:
-        return scenario
-    return scenario.replace(controller=ControllerSection(name=section.name, params=items))
 
 
 def _scenario_dir() -> Path:
@@ -857,11 +814,19 @@ def _comment(path: str) -> str:
     return _COMMENTS.get(path, "")
 
 
-def scenario_to_toml(scenario: Scenario) -> str:
+def scenario_to_toml(scenario: Scenario, *, controller_params: type[Params] | None = None) -> str:
     """The scenario as a TOML document with every parameter and a comment per key.
 
     ``load`` of the result gives back an equal scenario
     (``scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller_params : Params subclass, optional
+        The parameter class of the scenario's controller: its fields' units, ranges and
+        docs comment the ``[controller.params]`` keys (the schema does not know the
+        controllers; :func:`flatbrake.experiments.run.scenario_toml` passes it).
     """
     header = (
         f"flatbrake scenario '{scenario.name}'. Copy, edit and run with\n"
@@ -869,12 +834,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
         "Comments give unit, allowed range and meaning. SI units unless a key says otherwise."
     )
     ctrl_comments: dict[str, str] = {}
-    if importlib.util.find_spec("flatbrake.control.registry") is not None:
-        from flatbrake.control.registry import CONTROLLERS
-
-        cls = CONTROLLERS.get(scenario.controller.name)
-        if cls is not None:
-            _comment_index(cls.Params, "controller.params", ctrl_comments)
+    if controller_params is not None:
+        _comment_index(controller_params, "controller.params", ctrl_comments)
 
     def comment(path: str) -> str:
         return ctrl_comments.get(path) or _comment(path)
