@@ -371,8 +371,8 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     """
     from flatbrake.experiments.run import load_scenario, run_scenario, with_controller
     from flatbrake.experiments.summary import summary
+    from flatbrake.report.run_files import write_outputs
     from flatbrake.report.tables import format_summary
-    from flatbrake.sim.output import write_outputs
 
     sc = load_scenario(scenario, overrides=overrides)
     if controller is not None:
@@ -441,7 +441,7 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
     """
     from flatbrake.experiments.compare import compare, resolve_controllers
     from flatbrake.experiments.suite import load_suite
-    from flatbrake.report.comparison import write_comparison
+    from flatbrake.report.compare_files import write_comparison
     from flatbrake.report.tables import results_markdown
 
     runs = compare(load_suite(suite), resolve_controllers(controllers), jobs=jobs, progress=not quiet)

@@ -22,7 +22,7 @@ import pytest
 from flatbrake.experiments.compare import compare, serial_runner
 from flatbrake.experiments.suite import Suite
 from flatbrake.io.scenario import load_scenario
-from flatbrake.report.comparison import write_comparison
+from flatbrake.report.compare_files import write_comparison
 
 SCENARIOS = ("r13h-adhesion-dry", "r13h-adhesion-wet")
 CONTROLLERS = ("full", "constant")

@@ -32,7 +32,7 @@ from flatbrake.experiments.suite import Suite
 from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
 from flatbrake.report import tables
-from flatbrake.report.comparison import write_comparison
+from flatbrake.report.compare_files import write_comparison
 from flatbrake.report.tables import TABLE_METRICS, best_flags, results_markdown
 from flatbrake.sim.metrics import ideal_stopping_distance
 from flatbrake.sim.result import FIRST_COLUMNS
@@ -286,7 +286,7 @@ def test_error_rows_in_files(tiny_suite: Suite, tmp_path: Path) -> None:
 
 
 def test_output_is_atomic(serial: Comparison, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import flatbrake.report.comparison as files_mod
+    import flatbrake.report.compare_files as files_mod
 
     def boom(*a, **k):
         raise RuntimeError("render failed")

@@ -13,7 +13,7 @@ on top of ``dask.distributed`` (``client.map`` + ``as_completed``); see ``docs/c
 
 The tables of the outcomes are in :mod:`flatbrake.report.tables`, the files
 (``results.csv``, ``results.md``, ``runs/``, ``report.html``) are written by
-:func:`flatbrake.report.comparison.write_comparison`.
+:func:`flatbrake.report.compare_files.write_comparison`.
 """
 
 from __future__ import annotations

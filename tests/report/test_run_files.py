@@ -11,7 +11,7 @@ import pytest
 from _synthetic_results import constant_decel_result
 
 from flatbrake.experiments.summary import summary
-from flatbrake.sim.output import OUTPUT_FILES, write_outputs
+from flatbrake.report.run_files import OUTPUT_FILES, write_outputs
 
 COLUMNS = ["t", "x", "vx", "omega", "wheel_speed", "slip", "brake_torque", "decel", "decel_request", "z",
            "mu_road", "mode"]
