@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from flatbrake._version import __version__
 from flatbrake.experiments.compare import IDEAL
 from flatbrake.report.tables import PLAUSIBLE_RATIO, TABLE_METRICS, best_flags, format_value, scenario_rows
 
@@ -73,8 +74,6 @@ def _img(uri: str, alt: str) -> str:
 
 
 def _header(cmp: Comparison, date: str) -> str:
-    from flatbrake import __version__
-
     failed = len(cmp.errors)
     rows = [
         ("flatbrake", __version__),
