@@ -27,7 +27,7 @@ SAME_FF = ["controller.params.filter.omega=100", "controller.params.limiter.kind
 def _run(name: str, controller: str = "flatness", overrides: tuple[str, ...] = ()):  # type: ignore[no-untyped-def]
     sc = apply_overrides(with_controller(load_scenario(name), controller), overrides)
     res = run_scenario(sc)
-    return res, res.to_frame()
+    return res, res.to_frame().reset_index()
 
 
 @pytest.mark.parametrize("name", ["nominal-emergency-dry", "nominal-emergency-ice", "nominal-comfort-wet"])

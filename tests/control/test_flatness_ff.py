@@ -30,7 +30,7 @@ def _run(surface: str, request: RequestParams, v0: float = 100 / 3.6, compiled: 
                                 controller_env(plant, sim, act))
     res = simulate(plant, ctrl, v0=v0, request=request, sim=sim, actuator=act, sensors=SensorParams(),
                    road=Road.uniform(tyre, surface), compiled=compiled)
-    return res, res.to_frame()
+    return res, res.to_frame().reset_index()
 
 
 @pytest.mark.parametrize(("surface", "decel"), [

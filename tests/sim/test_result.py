@@ -25,7 +25,9 @@ def one_wheel() -> SimulationResult:
 def test_frame_starts_with_the_documented_columns():
     res = one_wheel()
     frame = res.to_frame()
-    assert tuple(frame.columns[: len(FIRST_COLUMNS)]) == FIRST_COLUMNS
+    assert frame.index.name == "t" and np.array_equal(frame.index.to_numpy(), res.t)
+    assert tuple(frame.reset_index().columns[: len(FIRST_COLUMNS)]) == FIRST_COLUMNS
+    assert tuple(frame.columns[: len(FIRST_COLUMNS) - 1]) == FIRST_COLUMNS[1:]
     assert len(frame) == len(res)
     assert {"ax_meas", "torque_request", "brake_force", "fn", "locked", "state_theta"} <= set(frame.columns)
     assert frame["wheel_speed"].to_numpy() == pytest.approx(0.31 * frame["omega"].to_numpy())
@@ -45,10 +47,24 @@ def test_two_wheel_frame_suffixes_wheel_columns():
     v = {k: np.zeros(n) for k in ("x", "vx", "decel", "decel_request", "mode")}
     res = SimulationResult(t=np.arange(n, dtype=float), vehicle=v, wheels=w,
                            meta={"n_wheels": 2, "wheel_names": ("front", "rear"), "stop_reason": "t_max"})
-    cols = list(res.to_frame().columns)
+    cols = list(res.to_frame().reset_index().columns)
     assert cols[:5] == ["t", "x", "vx", "omega_front", "omega_rear"]
     assert "slip_rear" in cols and "mode" in cols and not res.stopped
     assert res.to_frame()["omega_rear"].tolist() == [1.0, 3.0, 5.0, 7.0]
+
+
+def test_frame_units_in_attrs():
+    frame = one_wheel().to_frame()
+    units = frame.attrs["units"]
+    assert units["t"] == "s" and units["x"] == "m" and units["vx"] == "m/s" and units["omega"] == "rad/s"
+    assert units["brake_torque"] == "N m" and units["decel"] == "m/s^2" and units["slip"] == "-"
+    assert set(units) - {"t"} <= set(frame.columns)
+    assert {c for c in frame.columns if not c.startswith("state_")} <= set(units)
+    two = SimulationResult(t=np.arange(3.0), vehicle={"x": np.zeros(3)},
+                           wheels={"omega": np.zeros((3, 2))},
+                           meta={"n_wheels": 2, "wheel_names": ("front", "rear"), "stop_reason": "t_max"})
+    expected = {"t": "s", "x": "m", "omega_front": "rad/s", "omega_rear": "rad/s"}
+    assert two.to_frame().attrs["units"] == expected
 
 
 def test_practical_slip_is_finite_and_zero_at_standstill():

@@ -74,7 +74,7 @@ class SeriesBundle:
     Attributes
     ----------
     columns : tuple of str
-        Column names, those of :meth:`SimulationResult.to_frame` (``t, x, vx, omega, ...``).
+        Column names: ``t``, then those of :meth:`SimulationResult.to_frame` (``x, vx, omega, ...``).
     data : ndarray, shape (n, len(columns))
         The samples, SI units.
     """
@@ -85,7 +85,7 @@ class SeriesBundle:
     @classmethod
     def from_result(cls, result: Any) -> SeriesBundle:
         """Bundle a :class:`~flatbrake.sim.result.SimulationResult`."""
-        frame = result.to_frame()
+        frame = result.to_frame().reset_index()
         return cls(columns=tuple(str(c) for c in frame.columns), data=frame.to_numpy(dtype=float))
 
     def __len__(self) -> int:

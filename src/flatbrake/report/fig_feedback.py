@@ -52,7 +52,7 @@ def fig_outer_loop_switching(result: Any = None) -> Figure:
 
         result = run_scenario(switching_demo_scenario())
     df = result.to_frame()
-    t = df.t.to_numpy()
+    t = df.index.to_numpy()
     fig = Figure(figsize=(8.0, 8.0), layout="constrained")
     ax = fig.subplots(4, 1, sharex=True)
     ax[0].plot(t, df.vx * 3.6, label="vx")

@@ -17,7 +17,7 @@ OUTPUT_FILES = ("timeseries.csv", "summary.json", "plots.png")
 
 
 def _write_all(result: Any, summary: Mapping[str, Any], folder: Path, *, plots: bool) -> list[str]:
-    result.to_frame().to_csv(folder / "timeseries.csv", index=False)
+    result.to_frame().to_csv(folder / "timeseries.csv")  # the time index is the first column, t
     # allow_nan=False: a NaN that slipped through fails here instead of writing invalid JSON
     text = json.dumps(dict(summary), indent=2, allow_nan=False)
     (folder / "summary.json").write_text(text + "\n", encoding="utf-8")

@@ -13,14 +13,23 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FIRST_COLUMNS", "SLIP_SPEED_GUARD", "SimulationResult", "practical_slip"]
+__all__ = ["FIRST_COLUMNS", "SLIP_SPEED_GUARD", "UNITS", "SimulationResult", "practical_slip"]
 
 #: Guard speed of the recorded practical slip (m/s): ``slip = vr / max(vx, guard)``.
 SLIP_SPEED_GUARD = 0.01
 
-#: Leading columns of :meth:`SimulationResult.to_frame`, in this order.
+#: Leading columns of :meth:`SimulationResult.to_frame` with its time index reset (``t``
+#: first, as in ``timeseries.csv``), in this order.
 FIRST_COLUMNS: tuple[str, ...] = ("t", "x", "vx", "omega", "wheel_speed", "slip", "brake_torque", "decel",
                                   "decel_request", "z", "mu_road", "mode")
+
+#: SI unit of each recorded vehicle and wheel series (``"-"``: dimensionless).
+UNITS: Mapping[str, str] = MappingProxyType({
+    "x": "m", "vx": "m/s", "decel": "m/s^2", "decel_request": "m/s^2", "ax_meas": "m/s^2", "vx_meas": "m/s",
+    "mode": "-", "omega": "rad/s", "wheel_speed": "m/s", "slip": "-", "brake_torque": "N m",
+    "torque_request": "N m", "z": "m", "mu_road": "-", "fn": "N", "brake_force": "N", "omega_meas": "rad/s",
+    "slip_velocity": "m/s", "wheel_torque": "N m", "locked": "-",
+})
 
 
 def practical_slip(vx: Any, wheel_speed: Any, guard: float = SLIP_SPEED_GUARD) -> Any:
@@ -96,15 +105,20 @@ class SimulationResult:
         return int(self.t.shape[0])
 
     def to_frame(self) -> Any:
-        """A :class:`pandas.DataFrame`: :data:`FIRST_COLUMNS` first, then the rest.
+        """A :class:`pandas.DataFrame` of every series, indexed by the time ``t`` (s).
 
-        With one wheel the wheel columns are unsuffixed (``omega``); with N wheels they are
-        suffixed by the wheel name (``omega_front``). Plant states that are not already a
-        column follow with the prefix ``state_``.
+        Columns: :data:`FIRST_COLUMNS` after ``t`` first, then the rest. With one wheel the
+        wheel columns are unsuffixed (``omega``); with N wheels they are suffixed by the
+        wheel name (``omega_front``). Plant states that are not already a column follow
+        with the prefix ``state_``. ``attrs["units"]`` maps the index name ``t`` and every
+        column of a known quantity to its SI unit (``"-"`` for dimensionless ones);
+        controller outputs other than ``mode`` are described by their controller.
+        ``to_frame().reset_index()`` has ``t`` as the first column (``timeseries.csv``).
         """
         import pandas as pd
 
-        cols: dict[str, np.ndarray] = {"t": self.t}
+        cols: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {"t": "s"}
         names = self.wheel_names
         single = self.n_wheels == 1
 
@@ -114,17 +128,25 @@ class SimulationResult:
                 return {key: a[:, 0]}
             return {f"{key}_{w}": a[:, i] for i, w in enumerate(names)}
 
+        def add(key: str, new: dict[str, np.ndarray], unit: str | None) -> None:
+            for k, v in new.items():
+                if k not in cols:
+                    cols[k] = v
+                    if unit is not None:
+                        units[k] = unit
+
         for key in FIRST_COLUMNS[1:]:
             if key in self.wheels:
-                cols.update(wheel_cols(key))
+                add(key, wheel_cols(key), UNITS.get(key))
             elif key in self.vehicle:
-                cols[key] = self.vehicle[key]
+                add(key, {key: self.vehicle[key]}, UNITS.get(key))
         for key, v in self.vehicle.items():
-            cols.setdefault(key, v)
+            add(key, {key: v}, UNITS.get(key))
         for key in self.wheels:
-            for k, v in wheel_cols(key).items():
-                cols.setdefault(k, v)
+            add(key, wheel_cols(key), UNITS.get(key))
         for key, v in self.states.items():
             if key not in cols:
-                cols[f"state_{key}"] = v
-        return pd.DataFrame(cols)
+                add(f"state_{key}", {f"state_{key}": v}, None)
+        frame = pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
+        frame.attrs["units"] = units
+        return frame
