@@ -3,9 +3,11 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -107,3 +109,12 @@ def test_register_controller_makes_it_a_scenario_controller() -> None:
         assert sc.controller.mapping() == {"torque": 300.0}
     finally:
         CONTROLLERS.pop("test-hold", None)
+
+
+def test_the_readme_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    found = re.search(r"## From Python\n\n```python\n(.*?)```", text, re.S)
+    assert found is not None, "README.md has no 'From Python' example"
+    exec(compile(found.group(1), "README.md", "exec"), {})
+    printed = capsys.readouterr().out.split()
+    assert len(printed) >= 4 and 0.98 < float(printed[1]) < 3.0   # distance ratio

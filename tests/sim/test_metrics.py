@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
-from _synthetic_results import constant_decel_result, make_result, piecewise_decel_result, with_series
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
+from _synthetic_results import constant_decel_result, make_result, piecewise_decel_result, with_series
 from flatbrake.constants import KMH, G
 from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
@@ -162,8 +162,9 @@ def test_peak_mu_matches_bounded_optimiser(vx: float) -> None:
     assert k == pytest.approx(opt.x, abs=1e-4)
 
 
-def test_peak_mu_spec_values() -> None:
-    """SPEC §2.5a: set B peaks at about 1.12 @ 0.26 (10 m/s), 1.05 @ 0.22 (20), 1.00 @ 0.21 (30)."""
+def test_peak_mu_of_reference_set_b() -> None:
+    """Set B (thesis §2.5; ``docs/tyre-lugre.md``, "Reference parameter sets") peaks at about
+    1.12 @ 0.26 (10 m/s), 1.05 @ 0.22 (20), 1.00 @ 0.21 (30)."""
     mu, k = M.peak_mu(LUGRE_SET_B, np.array([10.0, 20.0, 30.0]), 4000.0)
     np.testing.assert_allclose(mu, [1.12, 1.05, 1.00], atol=0.006)
     np.testing.assert_allclose(k, [0.26, 0.22, 0.21], atol=0.006)

@@ -13,7 +13,8 @@ from flatbrake.io.scenario import list_scenarios, load_scenario, scenario_path
 SURFACES = ("dry", "wet", "snow", "ice")
 
 
-def test_standard_suite_covers_the_acceptance_list() -> None:
+def test_standard_suite_starts_with_the_documented_scenarios() -> None:
+    """The standard suite of ``docs/scenarios.md``, in report order."""
     names = load_suite("standard").names
     required = ([f"emergency-{s}" for s in SURFACES] + [f"comfort-{s}" for s in SURFACES]
                 + ["mu-jump-high-low", "mu-jump-low-high"] + [f"r13h-adhesion-{s}" for s in SURFACES]
