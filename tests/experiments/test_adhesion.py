@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _synthetic_results import constant_decel_result, with_series
 
+from _synthetic_results import constant_decel_result, with_series
 from flatbrake.constants import KMH, G
 from flatbrake.experiments import adhesion
 from flatbrake.experiments.summary import summary
