@@ -20,8 +20,6 @@ All quantities are SI; sign conventions are those of ``docs/conventions.md``
 (``vr = vx - re Omega`` > 0 while braking, brake force ``Fb`` > 0 while braking).
 """
 
-from typing import TYPE_CHECKING, Any
-
 from flatbrake._version import __version__
 from flatbrake.errors import (
     DomainError,
@@ -32,6 +30,8 @@ from flatbrake.errors import (
     TirFileError,
 )
 
+# not ``typing.TYPE_CHECKING``: importing typing would triple the time of ``import flatbrake``
+TYPE_CHECKING = False
 if TYPE_CHECKING:
     from flatbrake.api import compare, load_scenario, register_controller, simulate, summary
 
@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name in _API:
         from flatbrake import api
 
