@@ -8,8 +8,8 @@ import math
 from pathlib import Path
 
 import pytest
-from _synthetic_results import constant_decel_result
 
+from _synthetic_results import constant_decel_result
 from flatbrake.experiments.summary import summary
 from flatbrake.report.run_files import OUTPUT_FILES, write_outputs
 
