@@ -22,7 +22,6 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -201,6 +200,8 @@ def process_runner(jobs: int | None = None, *, mp_context: Any = None) -> Runner
         if workers <= 1:
             yield from serial_runner(fn, tasks)
             return
+        from concurrent.futures import ProcessPoolExecutor, as_completed  # multiprocessing: ~30 ms
+
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp_context)
         try:
             futures = [pool.submit(fn, task) for task in tasks]

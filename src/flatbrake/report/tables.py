@@ -14,9 +14,10 @@ import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from flatbrake.experiments.compare import IDEAL, Comparison, RunOutcome
+if TYPE_CHECKING:  # at run time imported where used: `flatbrake simulate` needs no comparison
+    from flatbrake.experiments.compare import Comparison, RunOutcome
 
 __all__ = [
     "PLAUSIBLE_RATIO",
@@ -132,6 +133,8 @@ def scenario_rows(cmp: Comparison, scenario: str) -> list[TableRow]:
     Runs that stop shorter than ``PLAUSIBLE_RATIO * d_ideal`` are shown with a note and left
     out of the ranking: no controller can beat the peak-friction stop.
     """
+    from flatbrake.experiments.compare import IDEAL
+
     outs = cmp.for_scenario(scenario)
     cols = [[(o.summary or {}).get(m.key) for o in outs] for m in TABLE_METRICS]
     ranked = [not below_physical_limit(o.summary) for o in outs]
@@ -178,6 +181,8 @@ def _md_escape(text: str) -> str:
 
 def results_markdown(cmp: Comparison) -> str:
     """Readable tables, one per scenario, best value per metric in **bold**."""
+    from flatbrake.experiments.compare import IDEAL
+
     lines = [f"# flatbrake compare: suite `{cmp.suite.name}`", "",
              f"Controllers: {', '.join(cmp.controllers)}; `{IDEAL}` = d_ideal, the stop at peak friction "
              "all the way (reference, not a controller). Best value per scenario and metric in **bold** "
