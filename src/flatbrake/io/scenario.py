@@ -60,7 +60,6 @@ from __future__ import annotations
 import dataclasses
 import importlib.resources
 import math
-import re
 import tomllib
 import typing
 from collections.abc import Iterable, Mapping
@@ -69,6 +68,7 @@ from pathlib import Path
 from typing import Any
 
 from flatbrake.errors import FlatbrakeError, ParameterError, ScenarioError
+from flatbrake.io.overrides import apply_dict_overrides, deepcopy_tree
 from flatbrake.io.toml_write import dumps
 from flatbrake.params import Params, choice, param, range_text
 from flatbrake.tyre.burckhardt import BURCKHARDT_SURFACES, BurckhardtParams, burckhardt_peak
@@ -445,7 +445,7 @@ def _prepare(data: dict[str, Any], base_dir: Path | None, *, final: bool = False
     ``final``: also fill in what depends on the tyre kind, the plant model and the ``.tir``
     (empirical surfaces, rigid-ring belt), once, after the overrides.
     """
-    out = _deepcopy(data)
+    out = deepcopy_tree(data)
     tyre = out.get("tyre")
     if not isinstance(tyre, dict):
         return out
@@ -576,88 +576,6 @@ def _fill_rigid_ring(data: dict[str, Any], tyre: dict[str, Any]) -> None:
     plant["rigid_ring"] = {**base, **given}
 
 
-def _deepcopy(node: Any) -> Any:
-    if isinstance(node, Mapping):
-        return {k: _deepcopy(v) for k, v in node.items()}
-    if isinstance(node, list | tuple):
-        return [_deepcopy(v) for v in node]
-    return node
-
-
-# -- overrides -------------------------------------------------------------------------
-_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-
-
-def _parse_path(path: str) -> list[str | int]:
-    parts: list[str | int] = []
-    pos = 0
-    text = path.strip()
-    while pos < len(text):
-        if text[pos] == "." and parts:
-            pos += 1
-        m = _TOKEN.match(text, pos)
-        if m is None:
-            raise ScenarioError(f"--set: cannot parse key {path!r} (use dotted keys, e.g. plant.mass)")
-        parts.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
-        pos = m.end()
-    if not parts or not isinstance(parts[0], str):
-        raise ScenarioError(f"--set: cannot parse key {path!r}")
-    return parts
-
-
-def _parse_value(text: str) -> Any:
-    """A TOML value (number, bool, string, list, inline table); bare words are strings."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text.strip()
-
-
-def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
-    parts = _parse_path(path)
-    node: Any = data
-    for i, part in enumerate(parts[:-1]):
-        nxt = parts[i + 1]
-        if isinstance(part, int):
-            if not isinstance(node, list) or part >= len(node):
-                size = len(node) if isinstance(node, list) else 0
-                raise ScenarioError(f"--set {path}: index [{part}] out of range (list has {size} entries)")
-            node = node[part]
-            continue
-        if not isinstance(node, dict):
-            raise ScenarioError(f"--set {path}: {part!r} is not inside a table")
-        if part not in node:
-            node[part] = [] if isinstance(nxt, int) else {}
-        node = node[part]
-    last = parts[-1]
-    if isinstance(last, int):
-        if not isinstance(node, list) or last >= len(node):
-            raise ScenarioError(f"--set {path}: index [{last}] out of range")
-        node[last] = value
-    elif isinstance(node, dict):
-        node[last] = value
-    else:
-        raise ScenarioError(f"--set {path}: {last!r} is not inside a table")
-
-
-def _apply_dict_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
-    out = _deepcopy(data)
-    items = []
-    for item in overrides:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. plant.mass=420")
-        items.append((key.strip(), _parse_value(text)))
-    ctrl = out.get("controller")
-    for key, value in items:
-        # another controller: the old one's parameters do not apply to it
-        if key == "controller.name" and isinstance(ctrl, dict) and ctrl.get("name") != value:
-            ctrl["params"] = {}
-    for key, value in items:
-        _set_path(out, key, value)
-    return out
-
-
 # -- construction ----------------------------------------------------------------------
 def scenario_from_dict(
     data: Mapping[str, Any], *, base_dir: Path | str | None = None,
@@ -688,7 +606,7 @@ def scenario_from_dict(
         if not isinstance(data, Mapping):
             raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
         raw = _prepare(dict(data), bdir)
-        raw = _prepare(_apply_dict_overrides(raw, overrides), bdir, final=True)
+        raw = _prepare(apply_dict_overrides(raw, overrides), bdir, final=True)
         _check_required(raw)
         _check_finite(raw, "")
         return Scenario.from_dict(raw)
