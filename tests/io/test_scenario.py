@@ -273,6 +273,11 @@ def test_toml_writer_round_trips(doc: dict) -> None:
     assert tomllib.loads(dumps(doc)) == doc
 
 
+def test_toml_writer_quotes_a_key_with_a_trailing_newline() -> None:
+    for doc in ({"0\n": {}}, {"0\n": []}, {"0\n": [{}]}, {"a\n": 1}):
+        assert tomllib.loads(dumps(doc)) == doc
+
+
 def test_toml_writer_comments_and_arrays_of_tables() -> None:
     doc = {"a": 1.5, "t": {"x": [1, 2]}, "arr": [{"k": "v", "sub": {"z": 1e-5}}, {"k": "w"}]}
     text = dumps(doc, comment=lambda p: "unit" if p == "arr.k" else "", header="hello")

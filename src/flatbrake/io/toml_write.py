@@ -24,7 +24,7 @@ from typing import Any
 
 __all__ = ["dumps", "format_key", "format_value"]
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 _ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
 
 #: ``comment(path) -> str``: the comment for a key, given its dotted path without list
@@ -36,7 +36,7 @@ def format_key(key: str) -> str:
     """A TOML key: bare when possible, else a quoted basic string."""
     if not isinstance(key, str):
         raise TypeError(f"TOML keys must be strings, got {key!r}")
-    return key if _BARE_KEY.match(key) else _string(key)
+    return key if _BARE_KEY.fullmatch(key) else _string(key)  # fullmatch: ``$`` would let 'a\n' pass as bare
 
 
 def _string(s: str) -> str:
