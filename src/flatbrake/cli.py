@@ -369,10 +369,10 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     Writes OUT/timeseries.csv (SI units), OUT/summary.json (metrics, units in the key
     names) and OUT/plots.png; prints the summary.
     """
-    from flatbrake.io.scenario import load_scenario
-    from flatbrake.sim.metrics import format_summary, summary
-    from flatbrake.sim.output import write_outputs
-    from flatbrake.sim.run import run_scenario, with_controller
+    from flatbrake.experiments.run import load_scenario, run_scenario, with_controller
+    from flatbrake.experiments.summary import summary
+    from flatbrake.report.run_files import write_outputs
+    from flatbrake.report.tables import format_summary
 
     sc = load_scenario(scenario, overrides=overrides)
     if controller is not None:
@@ -411,9 +411,9 @@ def scenarios_list() -> None:
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE", help="Override a value first.")
 def scenarios_show(name: str, overrides: tuple[str, ...]) -> None:
     """Print a scenario in full as TOML: every plant and controller parameter, for copying."""
-    from flatbrake.io.scenario import load_scenario, scenario_to_toml
+    from flatbrake.experiments.run import load_scenario, scenario_toml
 
-    click.echo(scenario_to_toml(load_scenario(name, overrides=overrides)), nl=False)
+    click.echo(scenario_toml(load_scenario(name, overrides=overrides)), nl=False)
 
 
 # --------------------------------------------------------------------------------------
@@ -439,8 +439,10 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
     (time series) and OUT/report.html (self-contained); prints the tables. A failed run
     is an error row (column `error`), not the end of the batch.
     """
-    from flatbrake.sim.compare import compare, resolve_controllers, results_markdown, write_comparison
-    from flatbrake.sim.suite import load_suite
+    from flatbrake.experiments.compare import compare, resolve_controllers
+    from flatbrake.experiments.suite import load_suite
+    from flatbrake.report.compare_files import write_comparison
+    from flatbrake.report.tables import results_markdown
 
     runs = compare(load_suite(suite), resolve_controllers(controllers), jobs=jobs, progress=not quiet)
     write_comparison(runs, out)
@@ -475,7 +477,7 @@ def bench_cmd(as_json: bool, quick: bool, controller: str | None) -> None:
     import json
 
     from flatbrake.control.registry import get_controller
-    from flatbrake.sim.bench import run_bench
+    from flatbrake.experiments.bench import run_bench
 
     if controller is not None:
         get_controller(controller)  # an unknown name is an error before the long run

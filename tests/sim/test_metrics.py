@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 import pytest
-from _synthetic_results import constant_decel_result, make_result, piecewise_decel_result, with_series
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
+from _synthetic_results import constant_decel_result, make_result, piecewise_decel_result, with_series
 from flatbrake.constants import KMH, G
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
 from flatbrake.sim import metrics as M
 from flatbrake.tyre.lugre import LUGRE_SET_B, lumped_steady_force_per_load
@@ -161,8 +162,9 @@ def test_peak_mu_matches_bounded_optimiser(vx: float) -> None:
     assert k == pytest.approx(opt.x, abs=1e-4)
 
 
-def test_peak_mu_spec_values() -> None:
-    """SPEC §2.5a: set B peaks at about 1.12 @ 0.26 (10 m/s), 1.05 @ 0.22 (20), 1.00 @ 0.21 (30)."""
+def test_peak_mu_of_reference_set_b() -> None:
+    """Set B (thesis §2.5; ``docs/tyre-lugre.md``, "Reference parameter sets") peaks at about
+    1.12 @ 0.26 (10 m/s), 1.05 @ 0.22 (20), 1.00 @ 0.21 (30)."""
     mu, k = M.peak_mu(LUGRE_SET_B, np.array([10.0, 20.0, 30.0]), 4000.0)
     np.testing.assert_allclose(mu, [1.12, 1.05, 1.00], atol=0.006)
     np.testing.assert_allclose(k, [0.26, 0.22, 0.21], atol=0.006)
@@ -229,7 +231,7 @@ def test_ideal_distance_stop_inside_first_segment() -> None:
 def test_summary_keys_units_and_json() -> None:
     sc = load_scenario("emergency-dry")
     r = constant_decel_result(V0, 9.0)
-    s = M.summary(r, sc, k_m=1.0)
+    s = summary(r, sc, k_m=1.0)
     for key in ("stopping_distance_m", "stopping_time_s", "ideal_stopping_distance_m", "distance_ratio",
                 "adhesion_utilisation", "z_al", "k_m", "mfdd_m_s2", "decel_rms_error_m_s2",
                 "decel_max_error_m_s2", "max_slip", "rms_slip", "time_above_peak_slip_s", "wheel_lock_time_s",
@@ -247,7 +249,7 @@ def test_summary_keys_units_and_json() -> None:
 
 def test_summary_without_scenario_has_nulls_not_nans() -> None:
     r = constant_decel_result(10.0 * KMH, 3.0)   # never passes 45 km/h
-    s = M.summary(r)
+    s = summary(r)
     assert s["ideal_stopping_distance_m"] is None
     assert s["z_al"] is None and s["adhesion_utilisation"] is None and s["k_m"] is None
     text = json.dumps(s, allow_nan=False)
