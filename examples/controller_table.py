@@ -75,9 +75,10 @@ def switch_counts(blend: np.ndarray) -> tuple[int, int]:
 
 def run_case(case: Case) -> dict:
     from flatbrake.constants import KMH
+    from flatbrake.experiments.run import run_scenario, with_controller
+    from flatbrake.experiments.summary import summary
     from flatbrake.io.scenario import apply_overrides, load_scenario
-    from flatbrake.sim.metrics import summary, wheel_lock_time
-    from flatbrake.sim.run import run_scenario, with_controller
+    from flatbrake.sim.metrics import wheel_lock_time
 
     sc = apply_overrides(with_controller(load_scenario(case.scenario), case.controller), case.overrides)
     res = run_scenario(sc)

@@ -7,10 +7,10 @@ and writes a plot of the thesis controller's run to ``first_stop.png``.
 
 from __future__ import annotations
 
+from flatbrake.experiments.run import run_scenario, with_controller
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
 from flatbrake.report.plots import plot_result
-from flatbrake.sim.metrics import summary
-from flatbrake.sim.run import run_scenario, with_controller
 
 
 def main() -> None:

@@ -18,7 +18,7 @@ from scipy.optimize import brentq
 
 from flatbrake.constants import G
 from flatbrake.control.registry import make_controller
-from flatbrake.sim.bench import reference_stop
+from flatbrake.experiments.bench import reference_stop
 from flatbrake.sim.simulator import controller_env, simulate
 from flatbrake.tyre.burckhardt import BurckhardtParams
 from flatbrake.tyre.lugre import LUGRE_SET_B, lumped_steady_force_per_load

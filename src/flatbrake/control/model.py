@@ -166,7 +166,7 @@ class ControllerModelParams(Params):
         """Copy whose m, J, re, Fn and tyre are the plant's (``source`` and the error factors kept).
 
         This is how a scenario gives the controller its nominal knowledge
-        (``source = "scenario"``, resolved in :func:`flatbrake.sim.run.build_run`). The
+        (``source = "scenario"``, resolved in :func:`flatbrake.experiments.run.build_run`). The
         tyre's ``sliding_speed`` is set to ``'slip'``, the only Stribeck argument the
         inverse knows; ``sigma1``/``sigma2`` are kept but unused by the model.
         """

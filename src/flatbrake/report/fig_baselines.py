@@ -72,7 +72,7 @@ def five_phase_cycle_figure(scenarios: Sequence[str] = CYCLE_SCENARIOS,
     from matplotlib.figure import Figure
 
     from flatbrake.control.five_phase import FivePhaseParams
-    from flatbrake.sim.run import run_scenario
+    from flatbrake.experiments.run import run_scenario
 
     eps = FivePhaseParams().eps
     fig = Figure(figsize=(4.0 * len(scenarios), 4.0), layout="constrained")
@@ -109,7 +109,7 @@ def simulink_demo_figure(scenario: str = "simulink-abs-demo",
     """
     from matplotlib.figure import Figure
 
-    from flatbrake.sim.run import run_scenario
+    from flatbrake.experiments.run import run_scenario
 
     fig = Figure(figsize=(8.0, 8.0), layout="constrained")
     ax_v, ax_s, ax_x = fig.subplots(3, 1, sharex=True)

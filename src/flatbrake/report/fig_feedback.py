@@ -48,7 +48,7 @@ def fig_outer_loop_switching(result: Any = None) -> Figure:
     from matplotlib.figure import Figure
 
     if result is None:
-        from flatbrake.sim.run import run_scenario
+        from flatbrake.experiments.run import run_scenario
 
         result = run_scenario(switching_demo_scenario())
     df = result.to_frame()
