@@ -172,7 +172,7 @@ def test_meta_and_errors():
     with pytest.raises(ParameterError, match="dt_control"):
         simulate(plant, ctrl, v0=10.0, request=RequestParams(), sim=SimParams(), actuator=ActuatorParams(),
                  sensors=SensorParams(), road=Road.uniform(LUGRE_SET_B))
-    with pytest.raises(ParameterError, match=r"plant\.kind"):
+    with pytest.raises(ParameterError, match=r"plant\.model"):
         make_plant("half-car", QuarterCarParams(), TyreSpec())
 
 

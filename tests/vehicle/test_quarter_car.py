@@ -24,7 +24,7 @@ def test_rhs_golden_values_lugre():
     x = np.array([12.0, 25.0, 76.0, 3.0, 0.0045])
     mb = 900.0
     dx = plant.rhs(0.0, x, [mb], tp)
-    # independent evaluation of SPEC §2.5 / §3.1
+    # independent evaluation of thesis §2.5 / §2.6 (docs/tyre-lugre.md, docs/plants.md)
     p = LUGRE_SET_B
     fn = 400.0 * G
     vc = 0.31 * 76.0

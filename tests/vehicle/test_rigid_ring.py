@@ -40,7 +40,8 @@ def oscillatory_modes(jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def test_belt_modes_with_the_rim_held_are_the_tir_frequencies():
     # rim and axle held: make them (practically) infinitely heavy
     ring = RigidRingParams(freq_long=80.0, freq_windup=70.0, damp_long=0.04, damp_windup=0.04)
-    plant = RigidRingQuarterCar(QuarterCarParams(mass=1e12, inertia=1e12), ring, TyreSpec(kind="burckhardt"))
+    plant = RigidRingQuarterCar(QuarterCarParams(mass=1e12, inertia=1e12), TyreSpec(kind="burckhardt"),
+                                rigid_ring=ring)
     x = plant.initial_state(20.0)
     freq, damp = oscillatory_modes(jacobian(plant, x, NO_CONTACT))
     assert freq == pytest.approx([70.0, 80.0], rel=1e-6)
@@ -50,7 +51,7 @@ def test_belt_modes_with_the_rim_held_are_the_tir_frequencies():
 def test_free_rim_and_axle_give_the_two_mass_frequencies():
     ring = RigidRingParams(damp_long=0.0, damp_windup=0.0)
     car = QuarterCarParams()
-    plant = RigidRingQuarterCar(car, ring, TyreSpec(kind="burckhardt"))
+    plant = RigidRingQuarterCar(car, TyreSpec(kind="burckhardt"), rigid_ring=ring)
     freq, damp = oscillatory_modes(jacobian(plant, plant.initial_state(20.0), NO_CONTACT))
     m_r, j_a = car.mass - ring.belt_mass, car.inertia - ring.belt_inertia
     expected = sorted([ring.freq_long * math.sqrt(1 + ring.belt_mass / m_r),
@@ -60,7 +61,7 @@ def test_free_rim_and_axle_give_the_two_mass_frequencies():
 
 
 def test_stiff_ring_reduces_to_the_rigid_wheel_momentum_balance():
-    plant = RigidRingQuarterCar(QuarterCarParams(), RigidRingParams(), TyreSpec())
+    plant = RigidRingQuarterCar(QuarterCarParams(), TyreSpec(), rigid_ring=RigidRingParams())
     tp = TyreSpec().pack_surface(LUGRE_SET_B)
     x = plant.initial_state(20.0)
     x[RRState.Z] = 0.003
@@ -86,7 +87,8 @@ def test_ring_stiffness_formulas():
 
 def test_belt_inertia_must_be_smaller_than_the_wheel():
     with pytest.raises(ParameterError, match="belt_inertia"):
-        RigidRingQuarterCar(QuarterCarParams(inertia=0.5), RigidRingParams(belt_inertia=0.6), TyreSpec())
+        RigidRingQuarterCar(QuarterCarParams(inertia=0.5), TyreSpec(),
+                            rigid_ring=RigidRingParams(belt_inertia=0.6))
 
 
 def test_ring_rate_is_the_faster_free_belt_mode():
@@ -109,7 +111,7 @@ def test_rigid_ring_rate_bounds_the_fastest_eigenvalue(surface, locked, slip):
 
     p = surface_params(surface)
     tp = TyreSpec().pack_surface(p)
-    plant = RigidRingQuarterCar(QuarterCarParams(), RigidRingParams(), TyreSpec())
+    plant = RigidRingQuarterCar(QuarterCarParams(), TyreSpec(), rigid_ring=RigidRingParams())
     vx = 25.0
     x = plant.initial_state(vx)
     x[RRState.OMEGA] = 0.0 if locked else vx * (1 - slip) / 0.31

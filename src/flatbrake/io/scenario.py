@@ -10,8 +10,8 @@ File layout (every table but ``[actuator]``, ``[sensors]`` and ``[sim]`` is requ
     description = "..."
     initial_speed_kmh = 100.0
 
-    [plant]                # QuarterCarParams fields + model
-    model = "rigid-wheel"  # or "rigid-ring"
+    [plant]                # the plant's parameters (QuarterCarParams fields) + model
+    model = "quarter-car"  # a registry name (flatbrake.vehicle.registry.PLANTS): or "rigid-ring"
     mass = 400.0
     [plant.rigid_ring]     # RigidRingParams (used when model = "rigid-ring")
 
@@ -80,11 +80,12 @@ from flatbrake.vehicle.params import (
     ActuatorParams,
     QuarterCarParams,
     RequestParams,
-    RigidRingParams,
     RoadParams,
     SensorParams,
     SimParams,
 )
+from flatbrake.vehicle.quarter_car import QuarterCar
+from flatbrake.vehicle.registry import PLANTS, get_plant
 
 __all__ = [
     "ControllerSection",
@@ -109,7 +110,6 @@ REQUIRED_KEYS: tuple[str, ...] = (
     "controller", "controller.name", "request", "request.times", "request.decel",
 )
 
-PLANT_MODELS = ("rigid-wheel", "rigid-ring")
 TYRE_KINDS = ("lugre", "lugre-ideal", "table", "burckhardt", "magic-formula")
 #: Tyre kind -> the SurfaceSpec field holding its surface parameters.
 _SURFACE_FIELD = {"lugre": "lugre", "lugre-ideal": "lugre", "table": "table", "burckhardt": "burckhardt",
@@ -117,24 +117,64 @@ _SURFACE_FIELD = {"lugre": "lugre", "lugre-ideal": "lugre", "table": "table", "b
 
 
 # -- parameter groups ------------------------------------------------------------------
-@dataclass(frozen=True)
-class PlantSection(QuarterCarParams):
-    """The ``[plant]`` table: quarter-car parameters plus the plant model.
+class _PlantSectionMethods:
+    """Methods of :class:`PlantSection` (the dataclass itself is built from the plant registry)."""
 
-    ``model = "rigid-wheel"`` is the quarter car of SPEC §3.1; ``"rigid-ring"`` adds the
-    belt of §3.2 with the parameters of ``[plant.rigid_ring]``.
-    """
+    model: str
 
-    label = "plant"
+    def check(self) -> None:
+        if self.model not in PLANTS:
+            raise ParameterError(
+                f"plant.model = {self.model!r} is not a known plant; known: {', '.join(sorted(PLANTS))}"
+            )
+        super().check()  # type: ignore[misc]
 
-    model: str = choice("rigid-wheel", PLANT_MODELS,
-                        doc="rigid-wheel quarter car (§3.1) or rigid-ring tyre (§3.2)")
-    rigid_ring: RigidRingParams = field(default_factory=RigidRingParams)
+    def plant_params(self) -> tuple[Params, dict[str, Params]]:
+        """The parameters ``make_plant(self.model, params, tyre, **groups)`` takes: ``(params, groups)``."""
+        cls = get_plant(self.model)
+        names = [f.name for f in dataclasses.fields(cls.Params)]  # type: ignore[arg-type]
+        params = cls.Params(**{n: getattr(self, n) for n in names})
+        return params, {key: getattr(self, key) for key in cls.sub_params}
 
     def quarter_car(self) -> QuarterCarParams:
-        """The plain :class:`QuarterCarParams` part (what the plant classes take)."""
+        """The plain :class:`QuarterCarParams` part (what the controllers' nominal model takes)."""
         names = [f.name for f in dataclasses.fields(QuarterCarParams)]
         return QuarterCarParams(**{n: getattr(self, n) for n in names})
+
+
+def _plant_section() -> type:
+    """The ``[plant]`` table from the plant registry.
+
+    Its keys are those of the plants' parameter class (shared by the built-in plants), the
+    ``model`` (a registry name) and one sub-table per further parameter group of any plant
+    (``[plant.rigid_ring]``). A plant registered later can be simulated directly; in a
+    scenario it is accepted if its parameters fit this table.
+    """
+    bases = {cls.Params for cls in PLANTS.values()}
+    if len(bases) != 1:  # pragma: no cover - a programming error, caught on import
+        names = sorted(b.__name__ for b in bases)
+        raise RuntimeError(f"the built-in plants' parameter classes differ: {names}")
+    groups: dict[str, type[Params]] = {}
+    for cls in PLANTS.values():
+        for key, pcls in cls.sub_params.items():
+            if groups.setdefault(key, pcls) is not pcls:  # pragma: no cover - a programming error
+                raise RuntimeError(f"plant parameter group {key!r} has two classes")
+    names = ", ".join(PLANTS)
+    fields: list[Any] = [("model", str, field(default=QuarterCar.name, metadata={
+        "doc": f"plant model, a registered plant: {names}", "unit": ""}))]
+    fields += [(key, pcls, field(default_factory=pcls)) for key, pcls in groups.items()]
+    section = dataclasses.make_dataclass(
+        "PlantSection", fields, bases=(_PlantSectionMethods, *bases), frozen=True,
+        namespace={"label": "plant", "__doc__": (
+            "The ``[plant]`` table: the plant parameters plus ``model`` (a registry name: "
+            f"{names}) and the parameter groups {', '.join(groups) or '(none)'} "
+            "(thesis §2.6, §2.6.1, ``docs/plants.md``).")},
+    )
+    section.__module__ = __name__
+    return section
+
+
+PlantSection: Any = _plant_section()
 
 
 @dataclass(frozen=True)
@@ -578,8 +618,9 @@ def _fill_rigid_ring(data: dict[str, Any], tyre: dict[str, Any]) -> None:
     """Belt parameters from the ``.tir`` for the rigid-ring plant; keys in ``[plant.rigid_ring]`` win."""
     plant = data.get("plant")
     tir_file = tyre.get("tir_file", "")
-    if not (isinstance(plant, dict) and plant.get("model") == "rigid-ring" and isinstance(tir_file, str)
-            and tir_file):
+    model = plant.get("model") if isinstance(plant, dict) else None
+    cls = PLANTS.get(model) if isinstance(model, str) else None
+    if not (cls is not None and "rigid_ring" in cls.sub_params and isinstance(tir_file, str) and tir_file):
         return
     from flatbrake.tyre.tir import RIGID_RING_KEYS
 

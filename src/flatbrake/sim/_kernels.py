@@ -5,25 +5,32 @@ run changes lives in the arrays of the *state* tuple, so a run can be resumed in
 (progress bars) and the Python-controller path shares every line of plant code with the
 compiled closed loop.
 
-Tuples passed to the entry points (built by ``simulator._Run``):
+Named tuples passed to the entry points (built by ``simulator._Run``):
 
-``model`` (read only)
-    ``(iconf, fconf, pp, widx, vel_idx, table, seg_start, seg_surf, ap, req_t, req_a, offset)``
-``state`` (mutated)
-    ``(x, ast, abuf, locked, tone, meas, u_cmd, outs, clock, fclock, surf, work, wwork, wseg)``
-``rec`` (written)
-    ``(rec_t, rec_x, rec_w, rec_v, rec_o)``
+:class:`Model` (read only)
+    configuration, packed plant / road / actuator / request, and ``ptag``: the plant's
+    compile-time tag (:func:`flatbrake.vehicle.registry.plant_tag`), so the kernels are
+    specialised per plant;
+:class:`State` (mutated)
+    plant, actuator and sensor states, the controller's command and outputs, clocks, scratch;
+:class:`Rec` (written)
+    the recorded samples.
 
-The inner loop allocates nothing: all scratch space is in ``work``/``wwork``.
+The packed vectors are declared once as :class:`~flatbrake.layout.Layout` s (``ICONF``,
+``FCONF``, ``CLOCK``, ``FCLOCK``, ``WREC``, ``VREC``, ``WORK``, ``WWORK``); the kernels read
+them by their index enums. The inner loop allocates nothing: all scratch space is in
+``work``/``wwork``.
 
 Stiffness: every plant step is split into ``n = ceil(rate h / stiffness_bound)`` RK4
 sub-steps, ``rate`` the plant's bound on its fastest eigenvalue at the step start
-(:func:`plant_rate`); ``n = 1`` wherever RK4 at ``h`` is comfortably stable (dry and wet
-roads), so those runs are unchanged. See ``docs/simulator.md``.
+(:func:`~flatbrake.vehicle.registry.rate_by_tag`); ``n = 1`` wherever RK4 at ``h`` is
+comfortably stable (dry and wet roads), so those runs are unchanged. See ``docs/simulator.md``.
 
 Cache: the entry points are ``cache=True``. numba keys its on-disk cache on this file
 only, not on the modules whose functions it compiles in (plants, tyre laws, actuator,
-controllers), so :func:`refresh_cache` drops a stale cache when any of them changed.
+controllers), so :func:`refresh_cache` drops a stale cache when any of them changed. A
+plant or controller registered at run time gets a kernel code that another session may
+give to other code: runs with one use the uncached twins (:func:`entry_points`).
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ import hashlib
 import math
 from enum import IntEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -41,20 +48,32 @@ from numba.extending import intrinsic, register_jitable
 
 from flatbrake.control.base import MeasIndex
 from flatbrake.control.registry import step_by_tag
+from flatbrake.layout import Layout, Slot
 from flatbrake.vehicle.actuator import ActState, actuator_update
-from flatbrake.vehicle.quarter_car import PlantKind, quarter_car_rate, quarter_car_rhs
-from flatbrake.vehicle.rigid_ring import rigid_ring_rate, rigid_ring_rhs
+from flatbrake.vehicle.registry import rate_by_tag, rhs_by_tag
 from flatbrake.vehicle.road import wheel_surfaces
 from flatbrake.vehicle.tone_wheel import tone_wheel_edges, tone_wheel_speed
 
 __all__ = [
+    "CLOCK",
+    "FCLOCK",
+    "FCONF",
+    "ICONF",
+    "VREC",
+    "WREC",
     "Clock",
+    "EntryPoints",
+    "FClock",
     "FConf",
     "IConf",
+    "Model",
+    "Rec",
+    "State",
     "Status",
     "StopReason",
     "VRec",
     "WRec",
+    "entry_points",
     "refresh_cache",
     "run_compiled",
     "run_period",
@@ -62,52 +81,51 @@ __all__ = [
     "sense",
 ]
 
+#: Integer configuration of a run.
+ICONF = Layout("integer run configuration", [
+    Slot("IX", "-", 0, "state index of the travelled distance"),
+    Slot("IVX", "-", 0, "state index of the vehicle speed"),
+    Slot("N_WHEELS", "-", 1, "wheels of the plant"),
+    Slot("N_SUB", "-", 1, "plant steps per controller sample"),
+    Slot("RECORD_EVERY", "-", 1, "record every this many plant steps"),
+    Slot("N_STEPS_MAX", "-", 0, "plant steps until t_max"),
+    Slot("HOLD_STEPS", "-", 0, "plant steps held at standstill"),
+    Slot("TEETH", "-", 0, "tone-wheel teeth (0: ideal wheel speed)"),
+    Slot("MAX_SUBSTEPS", "-", 1, "cap of RK4 sub-steps per plant step"),
+], enum="IConf")
+IConf = ICONF.index
 
-class IConf(IntEnum):
-    """Integer configuration of a run."""
+#: Float configuration of a run.
+FCONF = Layout("float run configuration", [
+    Slot("DT", "s", 0.0, "plant step"),
+    Slot("DT_CONTROL", "s", 0.0, "controller sample time"),
+    Slot("V_STOP", "m/s", 0.0, "standstill speed"),
+    Slot("WHEEL_NOISE", "rad/s", 0.0, "std of the wheel-speed noise"),
+    Slot("ACCEL_NOISE", "m/s^2", 0.0, "std of the accelerometer noise"),
+    Slot("VX_NOISE", "m/s", 0.0, "std of the vehicle-speed noise"),
+    Slot("STIFFNESS_BOUND", "-", 0.0, "largest rate * sub-step of RK4"),
+    Slot("EDGE_TIMEOUT", "s", 0.0, "tone wheel: no edge for this long reads 0"),
+], enum="FConf")
+FConf = FCONF.index
 
-    PLANT_KIND = 0
-    IX = 1
-    IVX = 2
-    N_WHEELS = 3
-    N_SUB = 4  #: plant steps per controller sample
-    RECORD_EVERY = 5
-    N_STEPS_MAX = 6  #: plant steps until t_max
-    HOLD_STEPS = 7
-    TEETH = 8
-    MAX_SUBSTEPS = 9  #: cap of RK4 sub-steps per plant step
+#: Integer run state.
+CLOCK = Layout("integer run state", [
+    Slot("STEP", "-", 0, "plant steps done"),
+    Slot("N_REC", "-", 0, "samples recorded"),
+    Slot("STATUS", "-", 0, "Status"),
+    Slot("STOP_REASON", "-", 0, "StopReason"),
+    Slot("HOLD_LEFT", "-", 0, "plant steps left at standstill"),
+    Slot("RK4_STEPS", "-", 0, "RK4 sub-steps taken (lock-event splits included)"),
+    Slot("MAX_SUB", "-", 0, "most sub-steps in one plant step"),
+], enum="Clock")
+Clock = CLOCK.index
 
-
-class FConf(IntEnum):
-    """Float configuration of a run."""
-
-    DT = 0
-    DT_CONTROL = 1
-    V_STOP = 2
-    WHEEL_NOISE = 3
-    ACCEL_NOISE = 4
-    VX_NOISE = 5
-    STIFFNESS_BOUND = 6  #: largest rate * sub-step of RK4
-    EDGE_TIMEOUT = 7  #: tone wheel: no edge for this long reads 0 (s)
-
-
-class Clock(IntEnum):
-    """Integer run state."""
-
-    STEP = 0
-    N_REC = 1
-    STATUS = 2
-    STOP_REASON = 3
-    HOLD_LEFT = 4
-    RK4_STEPS = 5  #: RK4 sub-steps taken (lock-event splits included)
-    MAX_SUB = 6  #: most sub-steps in one plant step
-
-
-class FClock(IntEnum):
-    """Float run state."""
-
-    T_STOP = 0
-    REQUEST = 1  #: pedal request at the current controller sample
+#: Float run state.
+FCLOCK = Layout("float run state", [
+    Slot("T_STOP", "s", math.nan, "time of the standstill (NaN before)"),
+    Slot("REQUEST", "m/s^2", 0.0, "pedal request at the current controller sample"),
+], enum="FClock")
+FClock = FCLOCK.index
 
 
 class Status(IntEnum):
@@ -122,46 +140,107 @@ class StopReason(IntEnum):
     T_MAX = 2
 
 
-class WRec(IntEnum):
-    """Recorded per-wheel quantities (middle axis of ``rec_w``)."""
+#: Recorded per-wheel quantities (middle axis of ``rec.w``).
+WREC = Layout("recorded wheel quantities", [
+    Slot("BRAKE_FORCE", "N", 0.0, "tyre brake force (0 at standstill)"),
+    Slot("FN", "N", 0.0, "normal load"),
+    Slot("WHEEL_TORQUE", "N m", 0.0, "torque on the braked body other than the brake (0 at standstill)"),
+    Slot("BRAKE_TORQUE", "N m", 0.0, "applied brake torque"),
+    Slot("TORQUE_REQUEST", "N m", 0.0, "controller's torque command"),
+    Slot("OMEGA_MEAS", "rad/s", 0.0, "measured wheel speed"),
+    Slot("LOCKED", "-", 0.0, "1 in the locked mode"),
+    Slot("SURFACE", "-", 0.0, "row of the surface table under the wheel"),
+], enum="WRec")
+WRec = WREC.index
 
-    BRAKE_FORCE = 0
-    FN = 1
-    WHEEL_TORQUE = 2
-    BRAKE_TORQUE = 3
-    TORQUE_REQUEST = 4
-    OMEGA_MEAS = 5
-    LOCKED = 6
-    SURFACE = 7
+#: Recorded vehicle quantities (columns of ``rec.v``).
+VREC = Layout("recorded vehicle quantities", [
+    Slot("DECEL", "m/s^2", 0.0, "deceleration -dvx/dt (0 at standstill)"),
+    Slot("DECEL_REQUEST", "m/s^2", 0.0, "pedal request"),
+    Slot("AX_MEAS", "m/s^2", 0.0, "measured acceleration"),
+    Slot("VX_MEAS", "m/s", 0.0, "measured vehicle speed"),
+], enum="VRec")
+VRec = VREC.index
+
+#: Rows of the state-sized scratch ``work``.
+WORK = Layout("state scratch rows", [
+    Slot("K1", doc="RK4 stage 1 (k1 of the step start, kept across the step)"),
+    Slot("K2", doc="RK4 stage 2; also the derivative at a stop or at t_max"),
+    Slot("K3", doc="RK4 stage 3"),
+    Slot("K4", doc="RK4 stage 4; also the derivative at a sensor sample"),
+    Slot("X_TMP", doc="stage state"),
+    Slot("X_START", doc="sub-step start"),
+    Slot("X_END", doc="sub-step end"),
+    Slot("X_OLD", doc="state at the plant-step start"),
+    Slot("SPARE", doc="unused"),
+], enum="Work")
+Work = WORK.index
+
+#: Rows of the wheel-sized scratch ``wwork``.
+WWORK = Layout("wheel scratch rows", [
+    Slot("MB_START", "N m", doc="brake torque at the step start"),
+    Slot("MB_END", "N m", doc="brake torque at the step end"),
+    Slot("MB_STAGE", "N m", doc="brake torque at the current RK4 stage"),
+    Slot("FB", "N", doc="brake force of the last rhs evaluation"),
+    Slot("FN", "N", doc="normal load of the last rhs evaluation"),
+    Slot("TQ", "N m", doc="wheel torque of the last rhs evaluation"),
+    Slot("SPARE", doc="unused"),
+], enum="WWork")
+WWork = WWORK.index
+
+N_WREC = WREC.size
+N_VREC = VREC.size
+N_WORK = WORK.size
+N_WWORK = WWORK.size
 
 
-class VRec(IntEnum):
-    """Recorded vehicle quantities (columns of ``rec_v``)."""
+class Model(NamedTuple):
+    """What a run reads (never written by the kernels)."""
 
-    DECEL = 0
-    DECEL_REQUEST = 1
-    AX_MEAS = 2
-    VX_MEAS = 3
+    iconf: Any  #: ICONF (int64)
+    fconf: Any  #: FCONF
+    pp: Any  #: packed plant parameters (the plant's PARAM)
+    widx: Any  #: (3, n_wheels) int64: state index of each wheel's speed, angle, tyre state
+    vel_idx: Any  #: states set to 0 at standstill
+    table: Any  #: (n_surfaces, N_TYRE_PARAMS) packed surfaces
+    seg_start: Any  #: road segment starts (m)
+    seg_surf: Any  #: table row of each segment
+    ap: Any  #: packed actuator (ACT_PARAM)
+    req_t: Any  #: pedal request breakpoint times (s)
+    req_a: Any  #: pedal request (m/s^2)
+    offset: Any  #: wheel offsets ahead of the reference point (m)
+    ptag: Any  #: the plant's compile-time tag (plant_tag)
 
 
-N_WREC = len(WRec)
-N_VREC = len(VRec)
-N_WORK = 9  # rows of ``work``: k1..k4, x_tmp, x_start, x_end, x_old, dx_spare
-N_WWORK = 7  # rows of ``wwork``: mb_start, mb_end, mb_stage, fb, fn, tq, spare
+class State(NamedTuple):
+    """What a run changes."""
 
-_QC = int(PlantKind.QUARTER_CAR)
-_PK, _IX, _IVX, _NW, _NSUB, _REC, _NMAX, _HOLD, _TEETH, _MAXSUB = (int(s) for s in IConf)
-_DT, _DTC, _VSTOP, _WNOISE, _ANOISE, _VNOISE, _BOUND, _TIMEOUT = (int(s) for s in FConf)
-_STEP, _NREC, _STATUS, _REASON, _HLEFT, _NRK4, _MSUB = (int(s) for s in Clock)
-_TSTOP, _REQ = (int(s) for s in FClock)
-_RUNNING, _HOLDING, _DONE = (int(s) for s in Status)
-_STANDSTILL, _TMAX = int(StopReason.STANDSTILL), int(StopReason.T_MAX)
-_WFB, _WFN, _WTQ, _WMB, _WMREQ, _WOM, _WLK, _WSURF = (int(s) for s in WRec)
-_VDEC, _VREQ, _VAX, _VVX = (int(s) for s in VRec)
-_MT, _MVX, _MAX, _MOM = int(MeasIndex.T), int(MeasIndex.VX), int(MeasIndex.AX), int(MeasIndex.OMEGA0)
-_AY = int(ActState.TORQUE)
-_K1, _K2, _K3, _K4, _XT, _XS, _XE, _XOLD = 0, 1, 2, 3, 4, 5, 6, 7
-_MA, _ME, _MS, _FB, _FNW, _TQ = 0, 1, 2, 3, 4, 5
+    x: Any  #: plant state
+    act: Any  #: (n_wheels, ACT_STATE) actuator states
+    abuf: Any  #: (n_wheels, n_delay) actuator delay buffers
+    locked: Any  #: 1.0 per wheel in the locked mode
+    tone: Any  #: (n_wheels, TONE_STATE) tone-wheel states
+    meas: Any  #: measurement vector (MeasIndex)
+    u_cmd: Any  #: controller torque command per wheel (N m)
+    outs: Any  #: controller outputs
+    clock: Any  #: CLOCK (int64)
+    fclock: Any  #: FCLOCK
+    surf: Any  #: table row under each wheel
+    work: Any  #: WORK rows x n_states
+    wwork: Any  #: WWORK rows x n_wheels
+    wseg: Any  #: road segment of each wheel
+
+
+class Rec(NamedTuple):
+    """The recorded samples."""
+
+    t: Any  #: (n,) time (s)
+    x: Any  #: (n, n_states)
+    w: Any  #: (n, WREC, n_wheels)
+    v: Any  #: (n, VREC)
+    o: Any  #: (n, n_outputs) controller outputs
+
+
 _TWO_PI = 2.0 * math.pi
 
 
@@ -194,34 +273,14 @@ def _unmanaged(a: Any) -> Any:
 @register_jitable
 def _unmanaged_tuples(model: Any, state: Any, rec: Any) -> Any:
     u = _unmanaged
-    m = (u(model[0]), u(model[1]), u(model[2]), u(model[3]), u(model[4]), u(model[5]), u(model[6]),
-         u(model[7]), u(model[8]), u(model[9]), u(model[10]), u(model[11]))
-    s = (u(state[0]), u(state[1]), u(state[2]), u(state[3]), u(state[4]), u(state[5]), u(state[6]),
-         u(state[7]), u(state[8]), u(state[9]), u(state[10]), u(state[11]), u(state[12]), u(state[13]))
-    r = (u(rec[0]), u(rec[1]), u(rec[2]), u(rec[3]), u(rec[4]))
+    m = Model(u(model.iconf), u(model.fconf), u(model.pp), u(model.widx), u(model.vel_idx), u(model.table),
+              u(model.seg_start), u(model.seg_surf), u(model.ap), u(model.req_t), u(model.req_a),
+              u(model.offset), model.ptag)
+    s = State(u(state.x), u(state.act), u(state.abuf), u(state.locked), u(state.tone), u(state.meas),
+              u(state.u_cmd), u(state.outs), u(state.clock), u(state.fclock), u(state.surf), u(state.work),
+              u(state.wwork), u(state.wseg))
+    r = Rec(u(rec.t), u(rec.x), u(rec.w), u(rec.v), u(rec.o))
     return m, s, r
-
-
-# -- plant evaluation -----------------------------------------------------------------------
-@register_jitable(inline="always")
-def plant_rhs(kind: int, pp: Any, x: Any, mb: Any, locked: Any, table: Any, surf: Any,
-              dx: Any, fb: Any, fn: Any, tq: Any) -> None:
-    """Dispatch the plant right-hand side on the plant kind."""
-    if kind == _QC:
-        quarter_car_rhs(pp, x, mb, locked, table, surf, dx, fb, fn, tq)
-    else:
-        rigid_ring_rhs(pp, x, mb, locked, table, surf, dx, fb, fn, tq)
-
-
-@register_jitable
-def plant_rate(kind: int, pp: Any, x: Any, locked: Any, table: Any, surf: Any, enough: float) -> float:
-    """Dispatch the plant's stiffness bound (fastest eigenvalue magnitude, 1/s) on the plant kind.
-
-    A cheap bound is returned if it is at most ``enough``, else the linearisation's.
-    """
-    if kind == _QC:
-        return quarter_car_rate(pp, x, locked, table, surf, enough)
-    return rigid_ring_rate(pp, x, locked, table, surf, enough)
 
 
 @register_jitable
@@ -236,10 +295,10 @@ def n_substeps(rate: float, h: float, bound: float, n_max: int) -> int:
 
 
 @register_jitable
-def _eval(kind: int, pp: Any, x: Any, mb: Any, locked: Any, table: Any, surf: Any,
+def _eval(ptag: Any, pp: Any, x: Any, mb: Any, locked: Any, table: Any, surf: Any,
           dx: Any, fb: Any, fn: Any, tq: Any) -> None:
     """Right-hand side outside the RK4 stages (one shared, not inlined, copy)."""
-    plant_rhs(kind, pp, x, mb, locked, table, surf, dx, fb, fn, tq)
+    rhs_by_tag(ptag, pp, x, mb, locked, table, surf, dx, fb, fn, tq)
 
 
 @register_jitable
@@ -257,19 +316,19 @@ def request_at(t: float, times: Any, decel: Any) -> float:
 
 
 @register_jitable
-def _rk4(kind: int, pp: Any, table: Any, surf: Any, locked: Any, x0: Any, sa: float, sb: float, h_full: float,
+def _rk4(ptag: Any, pp: Any, table: Any, surf: Any, locked: Any, x0: Any, sa: float, sb: float, h_full: float,
          have_k1: bool, work: Any, wwork: Any, out: Any) -> None:
     """Classical RK4 from fraction ``sa`` to ``sb`` of the current plant step into ``out``.
 
-    The brake torque is interpolated linearly between ``wwork[_MA]`` (start of the step)
-    and ``wwork[_ME]`` (end). ``work[_K1]`` must hold k1 when ``have_k1``.
+    The brake torque is interpolated linearly between ``wwork[WWork.MB_START]`` (start of the step)
+    and ``wwork[WWork.MB_END]`` (end). ``work[Work.K1]`` must hold k1 when ``have_k1``.
     """
     nx = x0.shape[0]
     nw = locked.shape[0]
     h = (sb - sa) * h_full
-    ma, me, ms = wwork[_MA], wwork[_ME], wwork[_MS]
-    fb, fn, tq = wwork[_FB], wwork[_FNW], wwork[_TQ]
-    xt = work[_XT]
+    ma, me, ms = wwork[WWork.MB_START], wwork[WWork.MB_END], wwork[WWork.MB_STAGE]
+    fb, fn, tq = wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ]
+    xt = work[Work.X_TMP]
     for stage in range(4):
         if stage == 0:
             if have_k1:
@@ -279,28 +338,28 @@ def _rk4(kind: int, pp: Any, table: Any, surf: Any, locked: Any, x0: Any, sa: fl
                 xt[i] = x0[i]
         elif stage < 3:
             s = 0.5 * (sa + sb)
-            kp = work[_K1 + stage - 1]
+            kp = work[Work.K1 + stage - 1]
             for i in range(nx):
                 xt[i] = x0[i] + 0.5 * h * kp[i]
         else:
             s = sb
-            kp = work[_K3]
+            kp = work[Work.K3]
             for i in range(nx):
                 xt[i] = x0[i] + h * kp[i]
         for w in range(nw):
             ms[w] = ma[w] + s * (me[w] - ma[w])
-        plant_rhs(kind, pp, xt, ms, locked, table, surf, work[_K1 + stage], fb, fn, tq)
-    k1, k2, k3, k4 = work[_K1], work[_K2], work[_K3], work[_K4]
+        rhs_by_tag(ptag, pp, xt, ms, locked, table, surf, work[Work.K1 + stage], fb, fn, tq)
+    k1, k2, k3, k4 = work[Work.K1], work[Work.K2], work[Work.K3], work[Work.K4]
     for i in range(nx):
         out[i] = x0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
 @register_jitable
-def _integrate(kind: int, pp: Any, table: Any, surf: Any, locked: Any, widx: Any, x: Any, h: float,
+def _integrate(ptag: Any, pp: Any, table: Any, surf: Any, locked: Any, widx: Any, x: Any, h: float,
                n_sub: int, work: Any, wwork: Any) -> int:
     """One plant step of the hybrid system in ``n_sub`` RK4 sub-steps; returns the RK4 steps taken.
 
-    k1 of the step start must already be in ``work[_K1]``. A free wheel whose speed would
+    k1 of the step start must already be in ``work[Work.K1]``. A free wheel whose speed would
     cross zero in a sub-step is stopped at the crossing: the sub-step is split at the
     secant estimate of the crossing fraction, the speed set to exactly 0 and the wheel put
     in the locked mode for the rest of the step. With ``n_sub = 1`` this is exactly the
@@ -308,7 +367,7 @@ def _integrate(kind: int, pp: Any, table: Any, surf: Any, locked: Any, widx: Any
     """
     nx = x.shape[0]
     nw = locked.shape[0]
-    x0, x1 = work[_XS], work[_XE]
+    x0, x1 = work[Work.X_START], work[Work.X_END]
     for i in range(nx):
         x0[i] = x[i]
     have_k1 = True
@@ -318,9 +377,9 @@ def _integrate(kind: int, pp: Any, table: Any, surf: Any, locked: Any, widx: Any
         s_end = 1.0 if k == n_sub - 1 else (k + 1) / n_sub
         done = False
         for _attempt in range(2 * nw + 2):
-            _rk4(kind, pp, table, surf, locked, x0, s, s_end, h, have_k1, work, wwork, x1)
+            _rk4(ptag, pp, table, surf, locked, x0, s, s_end, h, have_k1, work, wwork, x1)
             n_rk4 += 1
-            have_k1 = True  # work[_K1] now holds k1 at (x0, s)
+            have_k1 = True  # work[Work.K1] now holds k1 at (x0, s)
             hit = -1
             th_min = 2.0
             for w in range(nw):
@@ -338,7 +397,7 @@ def _integrate(kind: int, pp: Any, table: Any, surf: Any, locked: Any, widx: Any
                 break
             s_hit = s + th_min * (s_end - s)
             if s_hit > s:
-                _rk4(kind, pp, table, surf, locked, x0, s, s_hit, h, True, work, wwork, x1)
+                _rk4(ptag, pp, table, surf, locked, x0, s, s_hit, h, True, work, wwork, x1)
                 n_rk4 += 1
                 for i in range(nx):
                     x0[i] = x1[i]
@@ -364,32 +423,32 @@ def _integrate(kind: int, pp: Any, table: Any, surf: Any, locked: Any, widx: Any
 @register_jitable
 def _record(model: Any, state: Any, rec: Any, t: float, x: Any, dvx: float, mb: Any, moving: bool) -> None:
     """Store one sample; per-wheel forces come from ``wwork`` (the last rhs evaluation)."""
-    iconf, req_t, req_a = model[0], model[9], model[10]
-    locked, meas, u_cmd, outs, clock = state[3], state[5], state[6], state[7], state[8]
-    surf, wwork = state[10], state[12]
-    rec_t, rec_x, rec_w, rec_v, rec_o = rec
-    n = clock[_NREC]
+    iconf, req_t, req_a = model.iconf, model.req_t, model.req_a
+    locked, meas, u_cmd, outs, clock = state.locked, state.meas, state.u_cmd, state.outs, state.clock
+    surf, wwork = state.surf, state.wwork
+    rec_t, rec_x, rec_w, rec_v, rec_o = rec.t, rec.x, rec.w, rec.v, rec.o
+    n = clock[Clock.N_REC]
     if n >= rec_t.shape[0]:
         return
     rec_t[n] = t
     for i in range(x.shape[0]):
         rec_x[n, i] = x[i]
-    for w in range(iconf[_NW]):
-        rec_w[n, _WFB, w] = wwork[_FB, w] if moving else 0.0
-        rec_w[n, _WFN, w] = wwork[_FNW, w]
-        rec_w[n, _WTQ, w] = wwork[_TQ, w] if moving else 0.0
-        rec_w[n, _WMB, w] = mb[w]
-        rec_w[n, _WMREQ, w] = u_cmd[w]
-        rec_w[n, _WOM, w] = meas[_MOM + w]
-        rec_w[n, _WLK, w] = locked[w]
-        rec_w[n, _WSURF, w] = surf[w]
-    rec_v[n, _VDEC] = -dvx if moving else 0.0
-    rec_v[n, _VREQ] = request_at(t, req_t, req_a)
-    rec_v[n, _VAX] = meas[_MAX]
-    rec_v[n, _VVX] = meas[_MVX]
+    for w in range(iconf[IConf.N_WHEELS]):
+        rec_w[n, WRec.BRAKE_FORCE, w] = wwork[WWork.FB, w] if moving else 0.0
+        rec_w[n, WRec.FN, w] = wwork[WWork.FN, w]
+        rec_w[n, WRec.WHEEL_TORQUE, w] = wwork[WWork.TQ, w] if moving else 0.0
+        rec_w[n, WRec.BRAKE_TORQUE, w] = mb[w]
+        rec_w[n, WRec.TORQUE_REQUEST, w] = u_cmd[w]
+        rec_w[n, WRec.OMEGA_MEAS, w] = meas[MeasIndex.OMEGA0 + w]
+        rec_w[n, WRec.LOCKED, w] = locked[w]
+        rec_w[n, WRec.SURFACE, w] = surf[w]
+    rec_v[n, VRec.DECEL] = -dvx if moving else 0.0
+    rec_v[n, VRec.DECEL_REQUEST] = request_at(t, req_t, req_a)
+    rec_v[n, VRec.AX_MEAS] = meas[MeasIndex.AX]
+    rec_v[n, VRec.VX_MEAS] = meas[MeasIndex.VX]
     for k in range(outs.shape[0]):
         rec_o[n, k] = outs[k]
-    clock[_NREC] = n + 1
+    clock[Clock.N_REC] = n + 1
 
 
 @register_jitable
@@ -409,59 +468,60 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
     ``record_every`` steps), stiffness -> sub-steps, RK4 with lock events, tone-wheel
     edges, standstill / time-out logic.
     """
-    iconf, fconf, pp, widx, vel_idx, table, seg_start, seg_surf, ap, _, _, offset = model
-    x, ast, abuf, locked, tone = state[0], state[1], state[2], state[3], state[4]
-    u_cmd, clock, fclock, surf, work, wwork = state[6], state[8], state[9], state[10], state[11], state[12]
-    wseg = state[13]
-    teeth = iconf[_TEETH]
+    iconf, fconf, pp, widx, vel_idx = model.iconf, model.fconf, model.pp, model.widx, model.vel_idx
+    table, seg_start, seg_surf, ap = model.table, model.seg_start, model.seg_surf, model.ap
+    offset, ptag = model.offset, model.ptag
+    x, ast, abuf, locked, tone = state.x, state.act, state.abuf, state.locked, state.tone
+    u_cmd, clock, fclock, surf = state.u_cmd, state.clock, state.fclock, state.surf
+    work, wwork, wseg = state.work, state.wwork, state.wseg
+    teeth = iconf[IConf.TEETH]
     pitch = _TWO_PI / teeth if teeth > 0 else 1.0
-    kind = iconf[_PK]
-    nw = iconf[_NW]
+    nw = iconf[IConf.N_WHEELS]
     nx = x.shape[0]
-    dt = fconf[_DT]
-    ivx = iconf[_IVX]
-    vstop = fconf[_VSTOP]
-    ma, me, ms = wwork[_MA], wwork[_ME], wwork[_MS]
-    fb, fn, tq = wwork[_FB], wwork[_FNW], wwork[_TQ]
-    k1, xold = work[_K1], work[_XOLD]
+    dt = fconf[FConf.DT]
+    ivx = iconf[IConf.IVX]
+    vstop = fconf[FConf.V_STOP]
+    ma, me, ms = wwork[WWork.MB_START], wwork[WWork.MB_END], wwork[WWork.MB_STAGE]
+    fb, fn, tq = wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ]
+    k1, xold = work[Work.K1], work[Work.X_OLD]
     for _ in range(n):
-        if clock[_STATUS] == _DONE:
+        if clock[Clock.STATUS] == Status.DONE:
             return
-        i = clock[_STEP]
+        i = clock[Clock.STEP]
         t = i * dt
         for w in range(nw):
             a, b = actuator_update(ap, ast[w], abuf[w], u_cmd[w])
             ma[w] = a
             me[w] = b
-        record_now = i % iconf[_REC] == 0
-        if clock[_STATUS] == _HOLDING:
+        record_now = i % iconf[IConf.RECORD_EVERY] == 0
+        if clock[Clock.STATUS] == Status.HOLD:
             if record_now:
                 _record(model, state, rec, t, x, 0.0, ma, False)
-            clock[_STEP] = i + 1
-            clock[_HLEFT] -= 1
-            if clock[_HLEFT] <= 0:
+            clock[Clock.STEP] = i + 1
+            clock[Clock.HOLD_LEFT] -= 1
+            if clock[Clock.HOLD_LEFT] <= 0:
                 _record(model, state, rec, (i + 1) * dt, x, 0.0, me, False)
-                clock[_STATUS] = _DONE
+                clock[Clock.STATUS] = Status.DONE
             continue
-        wheel_surfaces(x[iconf[_IX]], offset, seg_start, seg_surf, wseg, surf)
-        _eval(kind, pp, x, ma, locked, table, surf, k1, fb, fn, tq)
+        wheel_surfaces(x[iconf[IConf.IX]], offset, seg_start, seg_surf, wseg, surf)
+        _eval(ptag, pp, x, ma, locked, table, surf, k1, fb, fn, tq)
         released = False
         for w in range(nw):
             if locked[w] != 0.0 and tq[w] > ma[w]:
                 locked[w] = 0.0
                 released = True
         if released:
-            _eval(kind, pp, x, ma, locked, table, surf, k1, fb, fn, tq)
+            _eval(ptag, pp, x, ma, locked, table, surf, k1, fb, fn, tq)
         if record_now:
             _record(model, state, rec, t, x, k1[ivx], ma, True)
         for j in range(nx):
             xold[j] = x[j]
-        rate = plant_rate(kind, pp, x, locked, table, surf, fconf[_BOUND] / dt)
-        n_sub = n_substeps(rate, dt, fconf[_BOUND], iconf[_MAXSUB])
-        clock[_NRK4] += _integrate(kind, pp, table, surf, locked, widx, x, dt, n_sub, work, wwork)
-        if n_sub > clock[_MSUB]:
-            clock[_MSUB] = n_sub
-        clock[_STEP] = i + 1
+        rate = rate_by_tag(ptag, pp, x, locked, table, surf, fconf[FConf.STIFFNESS_BOUND] / dt)
+        n_sub = n_substeps(rate, dt, fconf[FConf.STIFFNESS_BOUND], iconf[IConf.MAX_SUBSTEPS])
+        clock[Clock.RK4_STEPS] += _integrate(ptag, pp, table, surf, locked, widx, x, dt, n_sub, work, wwork)
+        if n_sub > clock[Clock.MAX_SUB]:
+            clock[Clock.MAX_SUB] = n_sub
+        clock[Clock.STEP] = i + 1
         stopping = x[ivx] < vstop
         th = (xold[ivx] - vstop) / (xold[ivx] - x[ivx]) if stopping else 1.0
         if stopping:
@@ -474,53 +534,54 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
         if stopping:
             for w in range(nw):
                 ms[w] = ma[w] + th * (me[w] - ma[w])
-            _eval(kind, pp, x, ms, locked, table, surf, work[_K2], fb, fn, tq)
-            _record(model, state, rec, t + th * dt, x, work[_K2][ivx], ms, True)
-            fclock[_TSTOP] = t + th * dt
-            clock[_REASON] = _STANDSTILL
+            _eval(ptag, pp, x, ms, locked, table, surf, work[Work.K2], fb, fn, tq)
+            _record(model, state, rec, t + th * dt, x, work[Work.K2][ivx], ms, True)
+            fclock[FClock.T_STOP] = t + th * dt
+            clock[Clock.STOP_REASON] = StopReason.STANDSTILL
             _standstill(vel_idx, x, locked)
-            if iconf[_HOLD] > 0:
-                clock[_STATUS] = _HOLDING
-                clock[_HLEFT] = iconf[_HOLD]
+            if iconf[IConf.HOLD_STEPS] > 0:
+                clock[Clock.STATUS] = Status.HOLD
+                clock[Clock.HOLD_LEFT] = iconf[IConf.HOLD_STEPS]
             else:
-                clock[_STATUS] = _DONE
-        elif i + 1 >= iconf[_NMAX]:
-            _eval(kind, pp, x, me, locked, table, surf, work[_K2], fb, fn, tq)
-            _record(model, state, rec, (i + 1) * dt, x, work[_K2][ivx], me, True)
-            clock[_REASON] = _TMAX
-            clock[_STATUS] = _DONE
+                clock[Clock.STATUS] = Status.DONE
+        elif i + 1 >= iconf[IConf.N_STEPS_MAX]:
+            _eval(ptag, pp, x, me, locked, table, surf, work[Work.K2], fb, fn, tq)
+            _record(model, state, rec, (i + 1) * dt, x, work[Work.K2][ivx], me, True)
+            clock[Clock.STOP_REASON] = StopReason.T_MAX
+            clock[Clock.STATUS] = Status.DONE
 
 
 @register_jitable
 def _sense(model: Any, state: Any) -> None:
     """Sensor sample at the current step: fills ``meas`` and the pedal request."""
-    iconf, fconf, pp, widx, _, table, _, _, _, req_t, req_a, _ = model
-    x, ast, locked, tone, meas, clock, fclock = state[0], state[1], state[3], state[4], state[5], \
-        state[8], state[9]
-    surf, work, wwork = state[10], state[11], state[12]
-    t = clock[_STEP] * fconf[_DT]
-    nw = iconf[_NW]
-    meas[_MT] = t
+    iconf, fconf, pp, widx, table = model.iconf, model.fconf, model.pp, model.widx, model.table
+    req_t, req_a = model.req_t, model.req_a
+    x, ast, locked, tone, meas = state.x, state.act, state.locked, state.tone, state.meas
+    clock, fclock, surf, work, wwork = state.clock, state.fclock, state.surf, state.work, state.wwork
+    t = clock[Clock.STEP] * fconf[FConf.DT]
+    nw = iconf[IConf.N_WHEELS]
+    meas[MeasIndex.T] = t
     n_v = np.random.standard_normal()  # noqa: NPY002 - numba's generator
     n_a = np.random.standard_normal()  # noqa: NPY002 - numba's generator
-    meas[_MVX] = x[iconf[_IVX]] + fconf[_VNOISE] * n_v
+    meas[MeasIndex.VX] = x[iconf[IConf.IVX]] + fconf[FConf.VX_NOISE] * n_v
     dvx = 0.0
-    if clock[_STATUS] == _RUNNING:
-        ms = wwork[_MS]
+    if clock[Clock.STATUS] == Status.RUNNING:
+        ms = wwork[WWork.MB_STAGE]
         for w in range(nw):
-            ms[w] = ast[w, _AY]
-        _eval(iconf[_PK], pp, x, ms, locked, table, surf, work[_K4], wwork[_FB], wwork[_FNW], wwork[_TQ])
-        dvx = work[_K4][iconf[_IVX]]
-    meas[_MAX] = dvx + fconf[_ANOISE] * n_a
-    teeth = iconf[_TEETH]
+            ms[w] = ast[w, ActState.TORQUE]
+        _eval(model.ptag, pp, x, ms, locked, table, surf, work[Work.K4], wwork[WWork.FB], wwork[WWork.FN],
+              wwork[WWork.TQ])
+        dvx = work[Work.K4][iconf[IConf.IVX]]
+    meas[MeasIndex.AX] = dvx + fconf[FConf.ACCEL_NOISE] * n_a
+    teeth = iconf[IConf.TEETH]
     for w in range(nw):
         n_w = np.random.standard_normal()  # noqa: NPY002 - numba's generator
         if teeth > 0:
-            om = tone_wheel_speed(tone[w], t, _TWO_PI / teeth, fconf[_TIMEOUT])
+            om = tone_wheel_speed(tone[w], t, _TWO_PI / teeth, fconf[FConf.EDGE_TIMEOUT])
         else:
             om = x[widx[0, w]]
-        meas[_MOM + w] = om + fconf[_WNOISE] * n_w
-    fclock[_REQ] = request_at(t, req_t, req_a)
+        meas[MeasIndex.OMEGA0 + w] = om + fconf[FConf.WHEEL_NOISE] * n_w
+    fclock[FClock.REQUEST] = request_at(t, req_t, req_a)
 
 
 # -- entry points ---------------------------------------------------------------------------
@@ -540,8 +601,8 @@ def sense(model: Any, state: Any) -> None:
 def run_period(model: Any, state: Any, rec: Any) -> int:
     """Python path: one controller period of plant steps under the held ``u_cmd``; returns the status."""
     m, s, r = _unmanaged_tuples(model, state, rec)
-    _plant_steps(m, s, r, m[0][_NSUB])
-    return s[8][_STATUS]
+    _plant_steps(m, s, r, m.iconf[IConf.N_SUB])
+    return s.clock[Clock.STATUS]
 
 
 @numba.njit(cache=True)
@@ -553,22 +614,47 @@ def run_compiled(model: Any, state: Any, rec: Any, ctag: Any, cparams: Any, csta
     kernel is specialised per controller (see there).
     """
     m, s, r = _unmanaged_tuples(model, state, rec)
-    iconf, fconf = m[0], m[1]
-    meas, u_cmd, outs, clock, fclock = s[5], s[6], s[7], s[8], s[9]
-    n_sub = iconf[_NSUB]
-    dtc = fconf[_DTC]
+    iconf, fconf = m.iconf, m.fconf
+    meas, u_cmd, outs, clock, fclock = s.meas, s.u_cmd, s.outs, s.clock, s.fclock
+    n_sub = iconf[IConf.N_SUB]
+    dtc = fconf[FConf.DT_CONTROL]
     for _ in range(n_samples):
-        if clock[_STATUS] == _DONE:
+        if clock[Clock.STATUS] == Status.DONE:
             break
         _sense(m, s)
-        step_by_tag(ctag, cstate, cparams, meas, fclock[_REQ], dtc, u_cmd, outs)
+        step_by_tag(ctag, cstate, cparams, meas, fclock[FClock.REQUEST], dtc, u_cmd, outs)
         _plant_steps(m, s, r, n_sub)
-    return clock[_STATUS]
+    return clock[Clock.STATUS]
+
+
+class EntryPoints(NamedTuple):
+    """The kernel entry points of one run (cached or in-memory twins)."""
+
+    sense: Any
+    run_period: Any
+    run_compiled: Any
+
+
+#: Uncached twins of the entry points: the same code compiled in memory only, for runs with a
+#: plant or controller registered at run time (their kernel codes are not stable between
+#: sessions, so their machine code must not go into the on-disk cache).
+_UNCACHED = EntryPoints(
+    numba.njit(cache=False)(sense.py_func),
+    numba.njit(cache=False)(run_period.py_func),
+    numba.njit(cache=False)(run_compiled.py_func),
+)
+_CACHED = EntryPoints(sense, run_period, run_compiled)
+
+
+def entry_points(builtin: bool) -> EntryPoints:
+    """The entry points for a run: cached ones if plant and controller are built in (``builtin``)."""
+    return _CACHED if builtin else _UNCACHED
 
 
 # -- cache freshness ------------------------------------------------------------------------
-#: Source files whose functions the kernels compile in (globs below the package).
-_DEPENDENCIES = ("tyre/*.py", "vehicle/*.py", "control/*.py", "sim/_kernels.py")
+#: Source files whose functions or constants the kernels compile in (globs below the package).
+_DEPENDENCIES = ("constants.py", "errors.py", "layout.py", "params.py", "tyre/*.py", "vehicle/*.py",
+                 "control/*.py", "sim/_kernels.py")
 
 
 def _fingerprint() -> str:

@@ -35,7 +35,6 @@ from flatbrake.vehicle.params import (
     ActuatorParams,
     QuarterCarParams,
     RequestParams,
-    RigidRingParams,
     RoadParams,
     RoadSegment,
     SensorParams,
@@ -44,6 +43,10 @@ from flatbrake.vehicle.params import (
 
 if TYPE_CHECKING:
     from flatbrake.io.scenario import Scenario
+    from flatbrake.params import Params
+
+#: A plant's further parameter groups as a hashable tuple of ``(keyword, parameters)``.
+PlantGroups = tuple[tuple[str, "Params"], ...]
 
 __all__ = ["KmResult", "braking_rate_40_20", "k_m", "k_m_for", "z_al"]
 
@@ -111,14 +114,14 @@ class KmResult:
     runs: int
 
 
-def _constant_torque_run(model: str, car: QuarterCarParams, ring: RigidRingParams | None, tyre_kind: str,
+def _constant_torque_run(model: str, car: QuarterCarParams, groups: PlantGroups, tyre_kind: str,
                          surface: LuGreParams, torque: float, sim: SimParams) -> tuple[float | None, bool]:
     from flatbrake.control.registry import make_controller
     from flatbrake.sim.simulator import controller_env, make_plant, simulate
     from flatbrake.vehicle.road import Road
     from flatbrake.vehicle.tyre_spec import TyreSpec
 
-    plant = make_plant(model, car, TyreSpec(kind=tyre_kind), ring)
+    plant = make_plant(model, car, TyreSpec(kind=tyre_kind), **dict(groups))
     actuator = ActuatorParams(kind="ideal", torque_max=max(torque, 1.0) * 1.01)
     ctrl = make_controller("constant", {"torque": torque}, controller_env(plant, sim, actuator))
     road = Road(RoadParams(segments=(RoadSegment(start=0.0, surface="surface"),)), {"surface": surface})
@@ -128,16 +131,20 @@ def _constant_torque_run(model: str, car: QuarterCarParams, ring: RigidRingParam
 
 
 @functools.lru_cache(maxsize=256)
-def k_m(model: str, car: QuarterCarParams, ring: RigidRingParams | None, tyre_kind: str, surface: LuGreParams,
+def k_m(model: str, car: QuarterCarParams, groups: PlantGroups, tyre_kind: str, surface: LuGreParams,
         *, dt_plant: float = 1e-4, dt_control: float = 1e-3, rel_tol: float = 1e-3) -> KmResult:
     """k_M of one wheel on one surface by a constant-torque sweep (cached in memory).
 
     Parameters
     ----------
     model : str
-        Plant kind for :func:`flatbrake.sim.simulator.make_plant` (``quarter-car``, ``rigid-ring``).
-    car, ring : QuarterCarParams, RigidRingParams or None
+        Plant registry name for :func:`flatbrake.vehicle.registry.make_plant` (``quarter-car``,
+        ``rigid-ring``, ...).
+    car : QuarterCarParams
         Plant parameters.
+    groups : tuple of (str, Params)
+        The plant's further parameter groups (``(("rigid_ring", RigidRingParams()),)``; ``()``
+        for none), a tuple so that the sweep can be cached.
     tyre_kind : str
         Tyre model of the plant (``lugre``, ``lugre-ideal``).
     surface : LuGreParams
@@ -167,7 +174,7 @@ def k_m(model: str, car: QuarterCarParams, ring: RigidRingParams | None, tyre_ki
     def run(torque: float) -> tuple[float | None, bool]:
         nonlocal runs
         runs += 1
-        return _constant_torque_run(model, car, ring, tyre_kind, surface, torque, sim)
+        return _constant_torque_run(model, car, groups, tyre_kind, surface, torque, sim)
 
     _, locked_hi = run(hi)
     if not locked_hi:
@@ -216,9 +223,8 @@ def k_m_for(scenario: Scenario, result: Any | None = None) -> float:
     position where ``result`` passed 45 km/h (the first segment without a result).
     """
     surface = scenario.surface_map()[_surface_at_45(result, scenario)]
-    model = "quarter-car" if scenario.plant.model == "rigid-wheel" else "rigid-ring"
-    ring = scenario.plant.rigid_ring if scenario.plant.model == "rigid-ring" else None
-    res = k_m(model, scenario.plant.quarter_car(), ring, scenario.tyre.kind, surface,
+    params, groups = scenario.plant.plant_params()
+    res = k_m(scenario.plant.model, params, tuple(groups.items()), scenario.tyre.kind, surface,
               dt_plant=scenario.sim.dt_plant, dt_control=scenario.sim.dt_control)
     if not math.isfinite(res.k_m):
         raise ScenarioError("k_M sweep produced a non-finite braking rate")

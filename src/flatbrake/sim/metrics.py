@@ -10,7 +10,7 @@ are ``None``; :func:`summary` never returns NaN, so its dict is valid JSON.
 Physical limit (:func:`ideal_stopping_distance`):
 
 .. math:: d_{ideal} = \\int_0^{v_0} \\frac{v}{a_{max}(v)}\\,dv,\\qquad
-          a_{max}(v) = \\frac{\\mu_{peak}(v) F_n + f_r F_n + c v^2}{m}
+          a_{max}(v) = \\frac{\\sum_w (\\mu_{peak}(v, F_{n,w}) + f_r) F_{n,w} + c v^2}{m}
 
 with :math:`\\mu_{peak}(v) = \\max_k F_{ss}(k, v)/F_n` the peak of the tyre's steady-state
 characteristic on the surface under the car; with mu-jumps the integral is taken along the
@@ -27,10 +27,11 @@ import numpy as np
 
 from flatbrake.constants import KMH
 from flatbrake.tyre.lugre import LuGreParams, lumped_steady_force_per_load
-from flatbrake.vehicle.params import QuarterCarParams, RoadParams
+from flatbrake.vehicle.params import RoadParams
 
 if TYPE_CHECKING:
     from flatbrake.io.scenario import Scenario
+    from flatbrake.vehicle.plant import BrakingBody
 
 __all__ = [
     "LOCK_SPEED",
@@ -327,14 +328,18 @@ def _curve_kind(surface: Any) -> str:
     raise TypeError(f"no steady-state characteristic for surface type {type(surface).__name__}")
 
 
-def _max_decel(v: np.ndarray, lugre: LuGreParams, car: QuarterCarParams, ideal: bool) -> np.ndarray:
-    fn = car.normal_load
-    mu, _ = peak_mu(lugre, np.maximum(v, 1e-6), fn, ideal=ideal)
-    return (mu * fn + car.rolling_resistance * fn + car.aero_drag * v * v) / car.mass
+def _max_decel(v: np.ndarray, lugre: LuGreParams, plant: BrakingBody, ideal: bool) -> np.ndarray:
+    """Largest deceleration: every wheel at its peak friction at its own load, plus resistance."""
+    force: Any = 0.0
+    for w, fn in enumerate(float(f) for f in np.atleast_1d(plant.normal_load)):
+        mu, _ = peak_mu(lugre, np.maximum(v, 1e-6), fn, ideal=ideal)
+        wheel = mu * fn + plant.rolling_resistance * fn
+        force = wheel if w == 0 else force + wheel
+    return (force + plant.aero_drag * v * v) / plant.mass
 
 
 def ideal_stopping_distance(
-    v0: float, car: QuarterCarParams, road: RoadParams, surfaces: Mapping[str, LuGreParams],
+    v0: float, plant: BrakingBody, road: RoadParams, surfaces: Mapping[str, LuGreParams],
     *, ideal_tyre: bool = False, x_start: float = 0.0, n_grid: int = 1001,
 ) -> float:
     r"""Physical limit of the stopping distance (m) at peak friction all the way.
@@ -348,8 +353,11 @@ def ideal_stopping_distance(
     ----------
     v0 : float
         Speed at the pedal application (m/s).
-    car : QuarterCarParams
-        Corner mass, resistance, normal load (``normal_load``).
+    plant : BrakingBody
+        What the limit needs of the plant: ``mass`` (kg), ``normal_load`` (N, per wheel or
+        one number), ``rolling_resistance``, ``aero_drag`` -- a
+        :class:`~flatbrake.vehicle.plant.Plant`, the scenario's plant section or
+        :class:`~flatbrake.vehicle.params.QuarterCarParams`.
     road : RoadParams
         Surface segments along the travelled distance.
     surfaces : Mapping
@@ -363,7 +371,7 @@ def ideal_stopping_distance(
     tables: dict[str, np.ndarray] = {}
     for seg in road.segments:
         if seg.surface not in tables:
-            integrand = v / _max_decel(v, surfaces[seg.surface], car, ideal_tyre)
+            integrand = v / _max_decel(v, surfaces[seg.surface], plant, ideal_tyre)
             tables[seg.surface] = np.concatenate(
                 ([0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(v))))
     starts = [s.start for s in road.segments] + [math.inf]

@@ -24,7 +24,7 @@ FIRST_COLUMNS: tuple[str, ...] = ("t", "x", "vx", "omega", "wheel_speed", "slip"
 
 
 def practical_slip(vx: Any, wheel_speed: Any, guard: float = SLIP_SPEED_GUARD) -> Any:
-    r"""Practical slip :math:`\kappa_x = (v_x - r_e\Omega)/\max(v_x, v_g)` (SPEC (2.6)).
+    r"""Practical slip :math:`\kappa_x = (v_x - r_e\Omega)/\max(v_x, v_g)` (``docs/conventions.md``).
 
     The guard keeps it finite as :math:`v_x \to 0`; at standstill (both speeds 0) it is 0.
     It is exact for :math:`v_x \ge v_g` = 0.01 m/s, i.e. until the last millimetres of a stop.

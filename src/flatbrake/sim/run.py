@@ -21,16 +21,7 @@ from flatbrake.io.scenario import (
     scenario_to_dict,
 )
 
-__all__ = ["RunSetup", "build_run", "nominal_controller_model", "plant_kind", "run_scenario",
-           "with_controller"]
-
-#: Scenario ``plant.model`` -> ``make_plant`` kind.
-_PLANT_KINDS = {"rigid-wheel": "quarter-car", "rigid-ring": "rigid-ring"}
-
-
-def plant_kind(scenario: Scenario) -> str:
-    """The simulator's plant kind for ``scenario.plant.model``."""
-    return _PLANT_KINDS[scenario.plant.model]
+__all__ = ["RunSetup", "build_run", "nominal_controller_model", "run_scenario", "with_controller"]
 
 
 @dataclass(frozen=True)
@@ -74,8 +65,8 @@ def build_run(scenario: Scenario, *, controller: Any = None) -> RunSetup:
 
     try:
         tyre = TyreSpec(kind=scenario.tyre.kind)
-        ring = scenario.plant.rigid_ring if scenario.plant.model == "rigid-ring" else None
-        plant = make_plant(plant_kind(scenario), scenario.plant.quarter_car(), tyre, ring)
+        params, groups = scenario.plant.plant_params()
+        plant = make_plant(scenario.plant.model, params, tyre, **groups)
         road = Road(scenario.road, scenario.surface_map())
     except ParameterError as exc:
         raise ScenarioError(f"scenario {scenario.name}: {exc}") from None

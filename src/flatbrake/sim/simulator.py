@@ -28,42 +28,26 @@ from typing import Any
 import numpy as np
 
 from flatbrake.control.base import Controller, ControllerEnv, MeasIndex, Measurement
-from flatbrake.control.registry import kind_tag
+from flatbrake.control.registry import is_builtin_kind, kind_tag
 from flatbrake.errors import ParameterError
 from flatbrake.sim import _kernels as K
 from flatbrake.sim.result import SimulationResult, practical_slip
-from flatbrake.vehicle.actuator import ActState, delay_steps, pack_actuator
+from flatbrake.vehicle.actuator import ACT_STATE, delay_steps, pack_actuator
 from flatbrake.vehicle.params import (
     ActuatorParams,
-    QuarterCarParams,
     RequestParams,
-    RigidRingParams,
     SensorParams,
     SimParams,
 )
-from flatbrake.vehicle.quarter_car import Plant, QuarterCar
-from flatbrake.vehicle.rigid_ring import RigidRingQuarterCar
+from flatbrake.vehicle.plant import Plant
+from flatbrake.vehicle.registry import is_builtin_plant, make_plant, plant_tag
 from flatbrake.vehicle.road import Road
-from flatbrake.vehicle.tone_wheel import N_TONE_STATE, tone_wheel_start
-from flatbrake.vehicle.tyre_spec import TyreSpec
+from flatbrake.vehicle.tone_wheel import TONE_STATE, tone_wheel_start
 
-__all__ = ["PLANT_KINDS", "controller_env", "make_plant", "simulate"]
-
-#: Plant names accepted by :func:`make_plant`.
-PLANT_KINDS: tuple[str, ...] = ("quarter-car", "rigid-ring")
+__all__ = ["controller_env", "make_plant", "simulate"]
 
 #: Simulated time per kernel call when a progress callback is given (s).
 _PROGRESS_CHUNK = 0.25
-
-
-def make_plant(kind: str, car: QuarterCarParams, tyre: TyreSpec,
-               ring: RigidRingParams | None = None) -> Plant:
-    """Build a plant by name: ``quarter-car`` or ``rigid-ring`` (ring default ``RigidRingParams()``)."""
-    if kind == "quarter-car":
-        return QuarterCar(car, tyre)
-    if kind == "rigid-ring":
-        return RigidRingQuarterCar(car, ring if ring is not None else RigidRingParams(), tyre)
-    raise ParameterError(f"plant.kind = {kind!r} is not one of: {', '.join(PLANT_KINDS)}")
 
 
 def controller_env(plant: Plant, sim: SimParams, actuator: ActuatorParams) -> ControllerEnv:
@@ -101,61 +85,55 @@ class _Run:
                  actuator: ActuatorParams, sensors: SensorParams, road: Road) -> None:
         nw, nx = plant.n_wheels, plant.n_states
         dt = sim.dt_plant
-        self.packed = road.pack(plant.tyre, plant.normal_load[0])
+        # peak_mu per wheel at its own load (the result's mu_road); the table is load-free
+        self.packed = road.pack(plant.tyre, plant.normal_load)
         n_sub = round(sim.dt_control / dt)
         n_max = math.ceil(sim.t_max / dt - 1e-9)
         hold = round(sim.hold_time / dt)
-        iconf = np.zeros(len(K.IConf), dtype=np.int64)
-        iconf[K.IConf.PLANT_KIND] = plant.kind
-        iconf[K.IConf.IX], iconf[K.IConf.IVX], iconf[K.IConf.N_WHEELS] = plant.idx_x, plant.idx_vx, nw
-        iconf[K.IConf.N_SUB], iconf[K.IConf.RECORD_EVERY] = n_sub, sim.record_every
-        iconf[K.IConf.N_STEPS_MAX], iconf[K.IConf.HOLD_STEPS] = n_max, hold
-        iconf[K.IConf.TEETH] = sensors.teeth
-        iconf[K.IConf.MAX_SUBSTEPS] = sim.max_substeps
-        fconf = np.zeros(len(K.FConf))
-        fconf[K.FConf.DT], fconf[K.FConf.DT_CONTROL], fconf[K.FConf.V_STOP] = dt, sim.dt_control, sim.v_stop
-        fconf[K.FConf.WHEEL_NOISE] = sensors.wheel_speed_noise
-        fconf[K.FConf.ACCEL_NOISE] = sensors.accel_noise
-        fconf[K.FConf.VX_NOISE] = sensors.vx_noise
-        fconf[K.FConf.STIFFNESS_BOUND] = sim.stiffness_bound
-        fconf[K.FConf.EDGE_TIMEOUT] = sensors.edge_timeout
+        iconf = K.ICONF.pack(IX=plant.idx_x, IVX=plant.idx_vx, N_WHEELS=nw, N_SUB=n_sub,
+                             RECORD_EVERY=sim.record_every, N_STEPS_MAX=n_max, HOLD_STEPS=hold,
+                             TEETH=sensors.teeth, MAX_SUBSTEPS=sim.max_substeps).astype(np.int64)
+        fconf = K.FCONF.pack(DT=dt, DT_CONTROL=sim.dt_control, V_STOP=sim.v_stop,
+                             WHEEL_NOISE=sensors.wheel_speed_noise, ACCEL_NOISE=sensors.accel_noise,
+                             VX_NOISE=sensors.vx_noise, STIFFNESS_BOUND=sim.stiffness_bound,
+                             EDGE_TIMEOUT=sensors.edge_timeout)
         widx = np.array([plant.idx_omega, plant.idx_theta, plant.idx_z], dtype=np.int64)
-        self.model = (
-            iconf, fconf, np.ascontiguousarray(plant.pack()), widx,
-            np.array(plant.idx_velocities, dtype=np.int64), np.ascontiguousarray(self.packed.table),
-            self.packed.starts, self.packed.segment_surface, pack_actuator(actuator, dt),
-            np.array(request.times, dtype=float), np.array(request.decel, dtype=float),
-            np.array(plant.wheel_offset, dtype=float),
+        self.model = K.Model(
+            iconf=iconf, fconf=fconf, pp=np.ascontiguousarray(plant.pack()), widx=widx,
+            vel_idx=np.array(plant.idx_velocities, dtype=np.int64),
+            table=np.ascontiguousarray(self.packed.table), seg_start=self.packed.starts,
+            seg_surf=self.packed.segment_surface, ap=pack_actuator(actuator, dt),
+            req_t=np.array(request.times, dtype=float), req_a=np.array(request.decel, dtype=float),
+            offset=np.array(plant.wheel_offset, dtype=float), ptag=plant_tag(plant.kind),
         )
         x0 = plant.initial_state(v0)
         nd = max(delay_steps(actuator, dt), 1)
-        tone = np.zeros((nw, N_TONE_STATE))
+        tone = np.zeros((nw, TONE_STATE.size))
         if sensors.teeth > 0:
             # the wheel was rolling at its initial speed before t = 0
             pitch = 2.0 * math.pi / sensors.teeth
             for w in range(nw):
                 tone_wheel_start(tone[w], x0[plant.idx_theta[w]], x0[plant.idx_omega[w]], 0.0, pitch)
-        clock = np.zeros(len(K.Clock), dtype=np.int64)
         wseg = np.array([int(road.segment_index(x0[plant.idx_x] + off)) for off in plant.wheel_offset],
                         dtype=np.int64)
-        surf = self.packed.segment_surface[wseg].astype(np.int64)
-        self.state = (
-            x0.copy(), np.zeros((nw, len(ActState))), np.zeros((nw, nd)),
-            np.zeros(nw), tone, np.zeros(int(MeasIndex.OMEGA0) + nw), np.zeros(nw), np.zeros(n_out),
-            clock, np.array([math.nan, 0.0]), surf, np.zeros((K.N_WORK, nx)), np.zeros((K.N_WWORK, nw)),
-            wseg,
+        self.state = K.State(
+            x=x0.copy(), act=np.zeros((nw, ACT_STATE.size)), abuf=np.zeros((nw, nd)), locked=np.zeros(nw),
+            tone=tone, meas=np.zeros(int(MeasIndex.OMEGA0) + nw), u_cmd=np.zeros(nw), outs=np.zeros(n_out),
+            clock=K.CLOCK.pack().astype(np.int64), fclock=K.FCLOCK.pack(),
+            surf=self.packed.segment_surface[wseg].astype(np.int64), work=np.zeros((K.N_WORK, nx)),
+            wwork=np.zeros((K.N_WWORK, nw)), wseg=wseg,
         )
         n_rec = (n_max + hold) // sim.record_every + 4
-        self.rec = (np.zeros(n_rec), np.zeros((n_rec, nx)), np.zeros((n_rec, K.N_WREC, nw)),
-                    np.zeros((n_rec, K.N_VREC)), np.zeros((n_rec, n_out)))
+        self.rec = K.Rec(t=np.zeros(n_rec), x=np.zeros((n_rec, nx)), w=np.zeros((n_rec, K.N_WREC, nw)),
+                         v=np.zeros((n_rec, K.N_VREC)), o=np.zeros((n_rec, n_out)))
 
     @property
     def status(self) -> int:
-        return int(self.state[8][K.Clock.STATUS])
+        return int(self.state.clock[K.Clock.STATUS])
 
     @property
     def t(self) -> float:
-        return float(self.state[8][K.Clock.STEP] * self.model[1][K.FConf.DT])
+        return float(self.state.clock[K.Clock.STEP] * self.model.fconf[K.FConf.DT])
 
 
 def simulate(
@@ -177,7 +155,7 @@ def simulate(
     Parameters
     ----------
     plant : Plant
-        Quarter car or rigid-ring quarter car (with its tyre model).
+        Any registered plant (:mod:`flatbrake.vehicle.registry`), with its tyre model.
     controller : Controller
         Built with an env from :func:`controller_env` (same ``dt_control``, wheel count).
     v0 : float
@@ -214,24 +192,27 @@ def simulate(
     K.seed_noise(int(sensors.seed % 2**32))
     total_samples = math.ceil((sim.t_max + sim.hold_time) / sim.dt_control) + 2
     chunk = max(1, round(_PROGRESS_CHUNK / sim.dt_control)) if progress is not None else total_samples
+    # Only built-in plants and controllers go into the on-disk kernel cache (see _kernels).
+    builtin = is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind))
+    entry = K.entry_points(builtin)
     if cc is not None:
         cparams = np.ascontiguousarray(cc.params, dtype=float)
         cstate = np.array(cc.state0, dtype=float)
         while run.status != K.Status.DONE:
-            K.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cparams, cstate, chunk)
+            entry.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cparams, cstate, chunk)
             if progress is not None:
                 progress(min(run.t, sim.t_max), sim.t_max)
     else:
-        meas_vec, u_cmd, outs = run.state[5], run.state[6], run.state[7]
-        fclock = run.state[9]
+        meas_vec, u_cmd, outs = run.state.meas, run.state.u_cmd, run.state.outs
+        fclock = run.state.fclock
         nw = plant.n_wheels
         next_report = _PROGRESS_CHUNK
         while run.status != K.Status.DONE:
-            K.sense(run.model, run.state)
+            entry.sense(run.model, run.state)
             meas = Measurement.from_array(meas_vec, nw)
             u_cmd[:] = controller.step(meas, float(fclock[K.FClock.REQUEST]))
             outs[:] = controller.outputs()
-            K.run_period(run.model, run.state, run.rec)
+            entry.run_period(run.model, run.state, run.rec)
             if progress is not None and run.t >= next_report:
                 progress(min(run.t, sim.t_max), sim.t_max)
                 next_report += _PROGRESS_CHUNK
@@ -242,8 +223,8 @@ def simulate(
 
 def _build_result(plant: Plant, controller: Controller, run: _Run, v0: float, sim: SimParams,
                   was_compiled: bool, meta: Mapping[str, Any] | None) -> SimulationResult:
-    rec_t, rec_x, rec_w, rec_v, rec_o = run.rec
-    n = int(run.state[8][K.Clock.N_REC])
+    rec_t, rec_x, rec_w, rec_v, rec_o = run.rec.t, run.rec.x, run.rec.w, run.rec.v, run.rec.o
+    n = int(run.state.clock[K.Clock.N_REC])
     t = rec_t[:n].copy()
     xs = rec_x[:n]
     re = np.array(plant.radius)
@@ -258,7 +239,7 @@ def _build_result(plant: Plant, controller: Controller, run: _Run, v0: float, si
         "brake_torque": rec_w[:n, K.WRec.BRAKE_TORQUE, :].copy(),
         "torque_request": rec_w[:n, K.WRec.TORQUE_REQUEST, :].copy(),
         "z": xs[:, list(plant.idx_z)].copy(),
-        "mu_road": run.packed.peak_mu[surf_idx],
+        "mu_road": run.packed.peak_mu[surf_idx, np.arange(plant.n_wheels)],
         "fn": rec_w[:n, K.WRec.FN, :].copy(),
         "brake_force": rec_w[:n, K.WRec.BRAKE_FORCE, :].copy(),
         "omega_meas": rec_w[:n, K.WRec.OMEGA_MEAS, :].copy(),
@@ -277,7 +258,7 @@ def _build_result(plant: Plant, controller: Controller, run: _Run, v0: float, si
     for k, name in enumerate(controller.output_names):
         vehicle[name] = rec_o[:n, k].copy()
     states = {name: xs[:, j].copy() for j, name in enumerate(plant.state_names)}
-    reason = int(run.state[8][K.Clock.STOP_REASON])
+    reason = int(run.state.clock[K.Clock.STOP_REASON])
     core = {
         "n_wheels": plant.n_wheels,
         "wheel_names": plant.wheel_names,
@@ -286,14 +267,14 @@ def _build_result(plant: Plant, controller: Controller, run: _Run, v0: float, si
         "dt_control": sim.dt_control,
         "v0": float(v0),
         "stop_reason": "standstill" if reason == K.StopReason.STANDSTILL else "t_max",
-        "stop_time": float(run.state[9][K.FClock.T_STOP]),
+        "stop_time": float(run.state.fclock[K.FClock.T_STOP]),
         "plant": plant.name,
         "tyre": plant.tyre.kind,
         "controller": controller.name,
         "compiled": was_compiled,
         "surfaces": run.packed.names,
-        "rk4_steps": int(run.state[8][K.Clock.RK4_STEPS]),
-        "max_substeps": int(run.state[8][K.Clock.MAX_SUB]),
+        "rk4_steps": int(run.state.clock[K.Clock.RK4_STEPS]),
+        "max_substeps": int(run.state.clock[K.Clock.MAX_SUB]),
     }
     return SimulationResult(t=t, vehicle=vehicle, wheels=wheels, meta={**dict(meta or {}), **core},
                             states=states)

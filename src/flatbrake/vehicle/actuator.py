@@ -1,4 +1,4 @@
-r"""Brake actuators (SPEC §3.4): requested torque -> applied torque.
+r"""Brake actuators (thesis §6.4, ``docs/plants.md``): requested torque -> applied torque.
 
 Signal chain, evaluated once per plant step :math:`h` (the command is held over the step):
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import functools
 import math
-from enum import IntEnum
 from typing import Any
 
 import numba
@@ -34,10 +33,13 @@ from numba.extending import register_jitable
 from numpy.typing import ArrayLike
 
 from flatbrake.errors import ParameterError
+from flatbrake.layout import Layout, Slot
 from flatbrake.vehicle.params import ActuatorParams
 
 __all__ = [
     "ACTUATOR_KINDS",
+    "ACT_PARAM",
+    "ACT_STATE",
     "ActParam",
     "ActState",
     "actuator_response",
@@ -50,34 +52,33 @@ __all__ = [
 ACTUATOR_KINDS: tuple[str, ...] = ("ideal", "lag", "hydraulic")
 
 
-class ActParam(IntEnum):
-    """Slots of the packed actuator vector."""
+#: Packed actuator parameters, discretised for the plant step (:func:`pack_actuator`).
+ACT_PARAM = Layout("actuator parameters", [
+    Slot("KIND", "-", 0.0, "index in ACTUATOR_KINDS"),
+    Slot("N_DELAY", "-", 0.0, "delay in plant steps"),
+    Slot("TORQUE_MAX", "N m", 0.0, "largest torque"),
+    Slot("RATE_STEP", "N m", 0.0, "rate_max * h, the largest change per step"),
+    Slot("DT", "s", 0.0, "plant step h"),
+    Slot("A_LAG", "-", 0.0, "exp(-h / tau)"),
+    Slot("P11", "-", 0.0, "hydraulic transition matrix Phi[0, 0]"),
+    Slot("P12", "s", 0.0, "Phi[0, 1]"),
+    Slot("P21", "1/s", 0.0, "Phi[1, 0]"),
+    Slot("P22", "-", 0.0, "Phi[1, 1]"),
+    Slot("G1", "-", 0.0, "hydraulic input vector Gamma[0]"),
+    Slot("G2", "1/s", 0.0, "Gamma[1]"),
+], enum="ActParam")
+ActParam = ACT_PARAM.index
 
-    KIND = 0
-    N_DELAY = 1
-    TORQUE_MAX = 2
-    RATE_STEP = 3  #: rate_max * h, the largest change per step (N m)
-    DT = 4
-    A_LAG = 5  #: exp(-h / tau)
-    P11 = 6
-    P12 = 7
-    P21 = 8
-    P22 = 9
-    G1 = 10
-    G2 = 11
+#: Actuator state of one wheel.
+ACT_STATE = Layout("actuator state", [
+    Slot("TORQUE", "N m", 0.0, "applied torque at the current step boundary"),
+    Slot("RATE", "N m/s", 0.0, "its rate (hydraulic only)"),
+    Slot("PTR", "-", 0.0, "ring-buffer position of the delay"),
+], enum="ActState")
+ActState = ACT_STATE.index
 
-
-class ActState(IntEnum):
-    """Slots of the actuator state vector."""
-
-    TORQUE = 0  #: applied torque at the current step boundary (N m)
-    RATE = 1  #: its rate (hydraulic only) (N m/s)
-    PTR = 2  #: ring-buffer position of the delay
-
-
-_KIND, _ND, _TMAX, _RS, _DT, _AL, _P11, _P12, _P21, _P22, _G1, _G2 = (int(s) for s in ActParam)
-_Y, _YD, _PTR = (int(s) for s in ActState)
-_IDEAL, _LAG = 0, 1
+_N_ACT_STATE = ACT_STATE.size
+_IDEAL, _LAG = ACTUATOR_KINDS.index("ideal"), ACTUATOR_KINDS.index("lag")
 
 
 def delay_steps(params: ActuatorParams, dt: float) -> int:
@@ -99,20 +100,20 @@ def _pack(params: ActuatorParams, dt: float) -> np.ndarray:
     # cached: scipy's expm costs milliseconds, as much as a whole simulated stop
     from scipy.linalg import expm
 
-    v = np.zeros(len(ActParam))
-    v[_KIND] = ACTUATOR_KINDS.index(params.kind)
-    v[_ND] = delay_steps(params, dt)
-    v[_TMAX] = params.torque_max
-    v[_RS] = params.rate_max * dt
-    v[_DT] = dt
-    v[_AL] = math.exp(-dt / params.tau)
+    v = ACT_PARAM.defaults()
+    v[ActParam.KIND] = ACTUATOR_KINDS.index(params.kind)
+    v[ActParam.N_DELAY] = delay_steps(params, dt)
+    v[ActParam.TORQUE_MAX] = params.torque_max
+    v[ActParam.RATE_STEP] = params.rate_max * dt
+    v[ActParam.DT] = dt
+    v[ActParam.A_LAG] = math.exp(-dt / params.tau)
     wn, ze = params.omega_n, params.zeta
     aug = np.zeros((3, 3))
     aug[0, 1] = 1.0
     aug[1, 0], aug[1, 1], aug[1, 2] = -wn * wn, -2.0 * ze * wn, wn * wn
     e = expm(aug * dt)
-    v[_P11], v[_P12], v[_P21], v[_P22] = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
-    v[_G1], v[_G2] = e[0, 2], e[1, 2]
+    v[ActParam.P11], v[ActParam.P12], v[ActParam.P21], v[ActParam.P22] = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
+    v[ActParam.G1], v[ActParam.G2] = e[0, 2], e[1, 2]
     return v
 
 
@@ -136,48 +137,48 @@ def actuator_update(ap: Any, state: Any, buf: Any, command: float) -> tuple[floa
     m_start, m_end : float
         Applied torque at the start (right limit) and the end of the step (N m).
     """
-    tmax = ap[_TMAX]
+    tmax = ap[ActParam.TORQUE_MAX]
     u = min(max(command, 0.0), tmax)
-    nd = int(ap[_ND])
+    nd = int(ap[ActParam.N_DELAY])
     if nd > 0:
-        p = int(state[_PTR])
+        p = int(state[ActState.PTR])
         ud = buf[p]
         buf[p] = u
-        state[_PTR] = float((p + 1) % nd)
+        state[ActState.PTR] = float((p + 1) % nd)
     else:
         ud = u
-    y = state[_Y]
-    rs = ap[_RS]
-    kind = int(ap[_KIND])
+    y = state[ActState.TORQUE]
+    rs = ap[ActParam.RATE_STEP]
+    kind = int(ap[ActParam.KIND])
     if kind == _IDEAL:
         dy = ud - y
         if dy > rs:
-            state[_Y] = y + rs
+            state[ActState.TORQUE] = y + rs
             return y, y + rs
         if dy < -rs:
-            state[_Y] = y - rs
+            state[ActState.TORQUE] = y - rs
             return y, y - rs
-        state[_Y] = ud
+        state[ActState.TORQUE] = ud
         return ud, ud
     if kind == _LAG:
-        yb = ud + (y - ud) * ap[_AL]
+        yb = ud + (y - ud) * ap[ActParam.A_LAG]
         ydb = 0.0
     else:
-        yd = state[_YD]
-        yb = ap[_P11] * y + ap[_P12] * yd + ap[_G1] * ud
-        ydb = ap[_P21] * y + ap[_P22] * yd + ap[_G2] * ud
+        yd = state[ActState.RATE]
+        yb = ap[ActParam.P11] * y + ap[ActParam.P12] * yd + ap[ActParam.G1] * ud
+        ydb = ap[ActParam.P21] * y + ap[ActParam.P22] * yd + ap[ActParam.G2] * ud
     lim = min(max(yb, y - rs, 0.0), y + rs, tmax)
     if lim != yb:
-        ydb = (lim - y) / ap[_DT]
-    state[_Y] = lim
-    state[_YD] = ydb
+        ydb = (lim - y) / ap[ActParam.DT]
+    state[ActState.TORQUE] = lim
+    state[ActState.RATE] = ydb
     return y, lim
 
 
 @numba.njit(cache=True)
 def _response_kernel(ap: Any, command: Any, out: Any) -> None:
-    state = np.zeros(3)
-    buf = np.zeros(max(int(ap[_ND]), 1))
+    state = np.zeros(_N_ACT_STATE)
+    buf = np.zeros(max(int(ap[ActParam.N_DELAY]), 1))
     for k in range(command.shape[0]):
         out[k] = actuator_update(ap, state, buf, command[k])[1]
 

@@ -27,7 +27,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class QuarterCarParams(Params):
-    """Quarter car with rigid wheel (SPEC §3.1).
+    """Quarter car with rigid wheel (thesis §2.6, ``docs/plants.md``).
 
     States: ``x`` (m), ``vx`` (m/s), ``Omega`` (rad/s), tyre state ``z`` (m).
     The static normal load is ``Fn = f_n m g`` with ``f_n = normal_load_factor`` (1 for a
@@ -54,7 +54,7 @@ class QuarterCarParams(Params):
 
 @dataclass(frozen=True)
 class RigidRingParams(Params):
-    """Rigid-ring additions to the quarter car (SPEC §3.2): belt as a second body.
+    """Rigid-ring additions to the quarter car (thesis §2.6.1, ``docs/plants.md``): belt as a second body.
 
     The rim takes ``QuarterCarParams.inertia - belt_inertia``; belt modes follow from
     ``c_rot = J_b (2 pi f_windup)^2`` and ``c_x = m_b (2 pi f_long)^2`` with the rim held.
@@ -74,7 +74,7 @@ class RigidRingParams(Params):
 
 @dataclass(frozen=True)
 class ActuatorParams(Params):
-    """Brake actuator (SPEC §3.4): torque request -> applied torque."""
+    """Brake actuator (thesis §6.4, ``docs/plants.md``): torque request -> applied torque."""
 
     label = "actuator"
 
@@ -101,7 +101,7 @@ class RoadSegment(Params):
 
 @dataclass(frozen=True)
 class RoadParams(Params):
-    """Road as surface segments along the travelled distance (mu-jumps, SPEC §3.5).
+    """Road as surface segments along the travelled distance (mu-jumps, ``docs/plants.md``).
 
     ``segments`` is ordered by ``start``; the first starts at 0.
     """

@@ -1,4 +1,4 @@
-r"""Quarter car with a rigid-ring tyre (SPEC §3.2, thesis §2.6.1).
+r"""Quarter car with a rigid-ring tyre (thesis §2.6.1, ``docs/plants.md``).
 
 Bodies: the corner without the belt (mass :math:`m_r = m - m_b`, carries the axle), the
 rim (inertia :math:`J_a = J - J_b`, carries the brake and the tone wheel) and the belt
@@ -24,63 +24,62 @@ DAMP_LONG, DAMP_WINDUP): :math:`c_x = m_b (2\pi f_{long})^2`,
 from __future__ import annotations
 
 import math
-from enum import IntEnum
-from typing import Any
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 import numpy as np
 from numba.extending import register_jitable
 
 from flatbrake.errors import ParameterError
+from flatbrake.layout import Layout, Slot
+from flatbrake.params import Params
 from flatbrake.vehicle.params import QuarterCarParams, RigidRingParams
-from flatbrake.vehicle.quarter_car import Plant, PlantKind, resistance_force
+from flatbrake.vehicle.plant import Plant
+from flatbrake.vehicle.quarter_car import resistance_force
 from flatbrake.vehicle.tyre_spec import (
-    TyreSpec,
     contact_jacobian,
     contact_per_load,
     contact_rate,
     contact_rate_bound,
 )
 
-__all__ = ["RRParam", "RRState", "RigidRingQuarterCar", "rigid_ring_rate", "rigid_ring_rhs", "ring_rate",
-           "ring_stiffness"]
+__all__ = ["RR_PARAM", "RR_STATE", "RRParam", "RRState", "RigidRingQuarterCar", "rigid_ring_rate",
+           "rigid_ring_rhs", "ring_rate", "ring_stiffness"]
 
+#: States of the rigid-ring quarter car.
+RR_STATE = Layout("rigid-ring state", [
+    Slot("X", "m", 0.0, "travelled distance of the axle"),
+    Slot("VX", "m/s", 0.0, "axle (vehicle) speed"),
+    Slot("OMEGA", "rad/s", 0.0, "rim speed: braked body, tone wheel"),
+    Slot("THETA", "rad", 0.0, "rim angle"),
+    Slot("XB", "m", 0.0, "belt centre relative to the axle"),
+    Slot("VB", "m/s", 0.0, "belt velocity relative to the axle"),
+    Slot("PHI", "rad", 0.0, "belt twist relative to the rim"),
+    Slot("OMEGA_B", "rad/s", 0.0, "belt speed"),
+    Slot("Z", "m", 0.0, "LuGre deformation"),
+], enum="RRState")
+RRState = RR_STATE.index
 
-class RRState(IntEnum):
-    """States of the rigid-ring quarter car."""
-
-    X = 0  #: travelled distance of the axle (m)
-    VX = 1  #: axle (vehicle) speed (m/s)
-    OMEGA = 2  #: rim speed (rad/s), braked body, tone wheel
-    THETA = 3  #: rim angle (rad)
-    XB = 4  #: belt centre relative to the axle (m)
-    VB = 5  #: belt velocity relative to the axle (m/s)
-    PHI = 6  #: belt twist relative to the rim (rad)
-    OMEGA_B = 7  #: belt speed (rad/s)
-    Z = 8  #: LuGre deformation (m)
-
-
-class RRParam(IntEnum):
-    """Slots of the packed rigid-ring parameter vector."""
-
-    MASS_REST = 0
-    MASS_BELT = 1
-    J_RIM = 2
-    J_BELT = 3
-    RADIUS = 4
-    FN = 5
-    F_ROLL = 6
-    C_AERO = 7
-    C_X = 8
-    K_X = 9
-    C_ROT = 10
-    K_ROT = 11
-    TYRE_KIND = 12
-    GUARD = 13
-    RING_RATE = 14  #: fastest eigenvalue magnitude of the belt suspension (1/s), see ``ring_rate``
-
-
-_X, _VX, _OA, _TA, _XB, _VB, _PHI, _OB, _Z = (int(s) for s in RRState)
-(_MR, _MBL, _JA, _JB, _RE, _FN, _FR, _CA, _CX, _KX, _CR, _KR, _TK, _G, _RATE) = (int(s) for s in RRParam)
+#: Packed rigid-ring parameters (the kernel's ``pp``).
+RR_PARAM = Layout("rigid-ring parameters", [
+    Slot("MASS_REST", "kg", 0.0, "corner mass without the belt, m - m_b"),
+    Slot("MASS_BELT", "kg", 0.0, "belt mass m_b"),
+    Slot("J_RIM", "kg m^2", 0.0, "rim inertia J - J_b"),
+    Slot("J_BELT", "kg m^2", 0.0, "belt inertia J_b"),
+    Slot("RADIUS", "m", 0.0, "effective rolling radius re"),
+    Slot("FN", "N", 0.0, "static normal load Fn"),
+    Slot("F_ROLL", "-", 0.0, "rolling-resistance coefficient f_r"),
+    Slot("C_AERO", "N s^2/m^2", 0.0, "aerodynamic drag coefficient"),
+    Slot("C_X", "N/m", 0.0, "longitudinal belt stiffness"),
+    Slot("K_X", "N s/m", 0.0, "longitudinal belt damping"),
+    Slot("C_ROT", "N m/rad", 0.0, "rotational belt stiffness"),
+    Slot("K_ROT", "N m s/rad", 0.0, "rotational belt damping"),
+    Slot("TYRE_KIND", "-", 0.0, "kernel code of the tyre law (TyreSpec.code)"),
+    Slot("GUARD", "m/s", 0.0, "slip-speed guard of the tyre law"),
+    Slot("RING_RATE", "1/s", 0.0, "fastest eigenvalue magnitude of the belt suspension (ring_rate)"),
+], enum="RRParam")
+RRParam = RR_PARAM.index
 
 
 def ring_stiffness(ring: RigidRingParams) -> tuple[float, float, float, float]:
@@ -120,19 +119,19 @@ def rigid_ring_rate(pp: Any, x: Any, locked: Any, table: Any, surf: Any, enough:
     are comparable). ``enough``: as for
     :func:`~flatbrake.vehicle.quarter_car.quarter_car_rate`.
     """
-    re = pp[_RE]
-    load = pp[_FN]
-    v_belt = x[_VX] + x[_VB]
-    vc = re * x[_OB]
+    re = pp[RRParam.RADIUS]
+    load = pp[RRParam.FN]
+    v_belt = x[RRState.VX] + x[RRState.VB]
+    vc = re * x[RRState.OMEGA_B]
     vr = v_belt - vc
-    kind = int(pp[_TK])
+    kind = int(pp[RRParam.TYRE_KIND])
     tp = table[surf[0]]
-    b = load * (1.0 / pp[_MBL] + re * re / pp[_JB])
-    cheap = contact_rate_bound(kind, tp, vr, vc, x[_Z], load, b) + pp[_RATE]
+    b = load * (1.0 / pp[RRParam.MASS_BELT] + re * re / pp[RRParam.J_BELT])
+    cheap = contact_rate_bound(kind, tp, vr, vc, x[RRState.Z], load, b) + pp[RRParam.RING_RATE]
     if cheap <= enough:
         return cheap
-    zz, zv, fz, fv = contact_jacobian(kind, tp, vr, vc, v_belt, x[_Z], load, pp[_G])
-    return contact_rate(zz, zv, fz, fv, b) + pp[_RATE]
+    zz, zv, fz, fv = contact_jacobian(kind, tp, vr, vc, v_belt, x[RRState.Z], load, pp[RRParam.GUARD])
+    return contact_rate(zz, zv, fz, fv, b) + pp[RRParam.RING_RATE]
 
 
 # Inlined at the kernel's two call sites: a call with ten array arguments costs more than the physics.
@@ -143,43 +142,45 @@ def rigid_ring_rhs(pp: Any, x: Any, mb: Any, locked: Any, table: Any, surf: Any,
 
     ``tq`` receives the torque of the belt on the rim, ``T_r`` (the lock releases when it exceeds Mb).
     """
-    re = pp[_RE]
-    load = pp[_FN]
-    v_belt = x[_VX] + x[_VB]
-    vc = re * x[_OB]
+    re = pp[RRParam.RADIUS]
+    load = pp[RRParam.FN]
+    v_belt = x[RRState.VX] + x[RRState.VB]
+    vc = re * x[RRState.OMEGA_B]
     vr = v_belt - vc
-    f, zdot = contact_per_load(int(pp[_TK]), table[surf[0]], vr, vc, v_belt, x[_Z], load, pp[_G])
+    f, zdot = contact_per_load(int(pp[RRParam.TYRE_KIND]), table[surf[0]], vr, vc, v_belt, x[RRState.Z], load,
+                               pp[RRParam.GUARD])
     force = load * f
-    f_spring = pp[_CX] * x[_XB] + pp[_KX] * x[_VB]
-    t_ring = pp[_CR] * x[_PHI] + pp[_KR] * (x[_OB] - x[_OA])
-    dvx = (f_spring - resistance_force(x[_VX], pp[_FR], load, pp[_CA])) / pp[_MR]
-    dx[_X] = x[_VX]
-    dx[_VX] = dvx
-    dx[_OA] = 0.0 if locked[0] != 0.0 else (t_ring - mb[0]) / pp[_JA]
-    dx[_TA] = x[_OA]
-    dx[_XB] = x[_VB]
-    dx[_VB] = (-f_spring - force) / pp[_MBL] - dvx
-    dx[_PHI] = x[_OB] - x[_OA]
-    dx[_OB] = (re * force - t_ring) / pp[_JB]
-    dx[_Z] = zdot
+    f_spring = pp[RRParam.C_X] * x[RRState.XB] + pp[RRParam.K_X] * x[RRState.VB]
+    t_ring = pp[RRParam.C_ROT] * x[RRState.PHI] + pp[RRParam.K_ROT] * (x[RRState.OMEGA_B] - x[RRState.OMEGA])
+    f_res = resistance_force(x[RRState.VX], pp[RRParam.F_ROLL], load, pp[RRParam.C_AERO])
+    dvx = (f_spring - f_res) / pp[RRParam.MASS_REST]
+    dx[RRState.X] = x[RRState.VX]
+    dx[RRState.VX] = dvx
+    dx[RRState.OMEGA] = 0.0 if locked[0] != 0.0 else (t_ring - mb[0]) / pp[RRParam.J_RIM]
+    dx[RRState.THETA] = x[RRState.OMEGA]
+    dx[RRState.XB] = x[RRState.VB]
+    dx[RRState.VB] = (-f_spring - force) / pp[RRParam.MASS_BELT] - dvx
+    dx[RRState.PHI] = x[RRState.OMEGA_B] - x[RRState.OMEGA]
+    dx[RRState.OMEGA_B] = (re * force - t_ring) / pp[RRParam.J_BELT]
+    dx[RRState.Z] = zdot
     fb[0] = force
     fn[0] = load
     tq[0] = t_ring
 
 
 class RigidRingQuarterCar(Plant):
-    """Quarter car with rigid-ring tyre: rim and belt as two bodies (SPEC §3.2).
+    """Quarter car with rigid-ring tyre: rim and belt as two bodies (thesis §2.6.1).
 
     Parameters
     ----------
     params : QuarterCarParams
         ``mass`` is the whole corner (belt included), ``inertia`` the whole wheel (rim + belt).
-    ring : RigidRingParams
-        Belt mass, inertia, modes and damping.
     tyre : TyreSpec
         Contact model acting on the belt.
     wheel_offset : float
         Position of the wheel ahead of the vehicle reference point (m); default 0.
+    rigid_ring : RigidRingParams, optional
+        Belt mass, inertia, modes and damping (default ``RigidRingParams()``).
 
     Raises
     ------
@@ -188,29 +189,37 @@ class RigidRingQuarterCar(Plant):
         smaller than the corner mass.
     """
 
-    kind = int(PlantKind.RIGID_RING)
+    name: ClassVar[str] = "rigid-ring"
+    kind: ClassVar[int] = 2
+    Params = QuarterCarParams
+    sub_params: ClassVar[Mapping[str, type[Params]]] = MappingProxyType({"rigid_ring": RigidRingParams})
+    STATE = RR_STATE
+    PARAM = RR_PARAM
+    velocity_states = ("VX", "OMEGA", "VB", "OMEGA_B")
+    rhs_kernel = staticmethod(rigid_ring_rhs)
+    rate_kernel = staticmethod(rigid_ring_rate)
 
-    def __init__(self, params: QuarterCarParams, ring: RigidRingParams, tyre: TyreSpec, *,
-                 wheel_offset: float = 0.0) -> None:
-        if not isinstance(params, QuarterCarParams):
-            raise ParameterError(f"plant params must be QuarterCarParams, got {type(params).__name__}")
-        if not isinstance(ring, RigidRingParams):
-            raise ParameterError(f"plant.rigid_ring must be RigidRingParams, got {type(ring).__name__}")
-        if not isinstance(tyre, TyreSpec):
-            raise ParameterError(f"plant.tyre must be a TyreSpec, got {type(tyre).__name__}")
-        if ring.belt_inertia >= params.inertia:
+    params: QuarterCarParams
+
+    @property
+    def ring(self) -> RigidRingParams:
+        """The belt parameters."""
+        ring = self.sub["rigid_ring"]
+        assert isinstance(ring, RigidRingParams)
+        return ring
+
+    def check(self) -> None:
+        p, ring = self.params, self.ring
+        if ring.belt_inertia >= p.inertia:
             raise ParameterError(
                 f"plant.rigid_ring.belt_inertia = {ring.belt_inertia} kg m^2 must be smaller than "
-                f"plant.inertia = {params.inertia} kg m^2 (the rim gets the difference)"
+                f"plant.inertia = {p.inertia} kg m^2 (the rim gets the difference)"
             )
-        if ring.belt_mass >= params.mass:
+        if ring.belt_mass >= p.mass:
             raise ParameterError(
                 f"plant.rigid_ring.belt_mass = {ring.belt_mass} kg must be smaller than "
-                f"plant.mass = {params.mass} kg"
+                f"plant.mass = {p.mass} kg"
             )
-        self.ring = ring
-        self._init_corner(params, tyre, RRState, wheel_offset,
-                          (RRState.VX, RRState.OMEGA, RRState.VB, RRState.OMEGA_B))
 
     @property
     def rim_inertia(self) -> float:
@@ -218,32 +227,16 @@ class RigidRingQuarterCar(Plant):
         return self.params.inertia - self.ring.belt_inertia
 
     def initial_state(self, v0: float) -> np.ndarray:
-        x = np.zeros(len(RRState))
-        x[RRState.VX] = v0
-        x[RRState.OMEGA] = v0 / self.params.radius
+        x = super().initial_state(v0)
         x[RRState.OMEGA_B] = v0 / self.params.radius
         return x
 
     def pack(self) -> np.ndarray:
         p, r = self.params, self.ring
         c_x, k_x, c_rot, k_rot = ring_stiffness(r)
-        v = np.zeros(len(RRParam))
-        v[RRParam.MASS_REST], v[RRParam.MASS_BELT] = p.mass - r.belt_mass, r.belt_mass
-        v[RRParam.J_RIM], v[RRParam.J_BELT] = p.inertia - r.belt_inertia, r.belt_inertia
-        v[RRParam.RADIUS], v[RRParam.FN] = p.radius, p.normal_load
-        v[RRParam.F_ROLL], v[RRParam.C_AERO] = p.rolling_resistance, p.aero_drag
-        v[RRParam.C_X], v[RRParam.K_X], v[RRParam.C_ROT], v[RRParam.K_ROT] = c_x, k_x, c_rot, k_rot
-        v[RRParam.TYRE_KIND], v[RRParam.GUARD] = self.tyre.code, self.tyre.slip_speed_guard
-        v[RRParam.RING_RATE] = ring_rate(p, r)
-        return v
-
-    def _rhs_into(self, x: np.ndarray, mb: np.ndarray, locked: np.ndarray, table: np.ndarray,
-                  surf: np.ndarray, dx: np.ndarray, fb: np.ndarray, fn: np.ndarray, tq: np.ndarray) -> None:
-        rigid_ring_rhs(self._pp, x, mb, locked, table, surf, dx, fb, fn, tq)
-
-    def _rate(self, x: np.ndarray, locked: np.ndarray, table: np.ndarray, surf: np.ndarray,
-              enough: float) -> float:
-        return rigid_ring_rate(self._pp, x, locked, table, surf, enough)
-
-    def __repr__(self) -> str:
-        return f"RigidRingQuarterCar({self.params!r}, {self.ring!r}, {self.tyre!r})"
+        return RR_PARAM.pack(
+            MASS_REST=p.mass - r.belt_mass, MASS_BELT=r.belt_mass, J_RIM=p.inertia - r.belt_inertia,
+            J_BELT=r.belt_inertia, RADIUS=p.radius, FN=p.normal_load, F_ROLL=p.rolling_resistance,
+            C_AERO=p.aero_drag, C_X=c_x, K_X=k_x, C_ROT=c_rot, K_ROT=k_rot, TYRE_KIND=self.tyre.code,
+            GUARD=self.tyre.slip_speed_guard, RING_RATE=ring_rate(p, r),
+        )

@@ -1,4 +1,4 @@
-"""Road: surfaces along the travelled distance (SPEC §3.5), mu-jumps as position segments.
+"""Road: surfaces along the travelled distance (``docs/plants.md``), mu-jumps as position segments.
 
 A :class:`Road` joins the segment layout of :class:`~flatbrake.vehicle.params.RoadParams`
 (which surface begins where) with the caller's mapping *surface name -> tyre parameters*.
@@ -18,7 +18,7 @@ mu-jump ``(a + b)/v`` seconds before its rear wheel.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
@@ -66,8 +66,9 @@ class PackedRoad:
         Packed tyre parameters per surface.
     names : tuple of str
         Surface name of each row of ``table``.
-    peak_mu : ndarray, shape (n_surfaces,)
-        Peak of each surface's steady characteristic at 20 m/s (the result's ``mu_road``).
+    peak_mu : ndarray, shape (n_surfaces,) or (n_surfaces, n_wheels)
+        Peak of each surface's steady characteristic at 20 m/s (the result's ``mu_road``), at
+        the one load or per wheel at its load (:meth:`Road.pack`).
     """
 
     starts: np.ndarray
@@ -127,11 +128,21 @@ class Road:
         """Name of the surface at travelled distance ``x`` (m)."""
         return self.params.segments[int(self.segment_index(x))].surface
 
-    def pack(self, tyre: TyreSpec, fn: float) -> PackedRoad:
-        """Arrays for the kernel, with surface parameters packed for ``tyre`` at load ``fn`` (N)."""
+    def pack(self, tyre: TyreSpec, fn: float | Sequence[float]) -> PackedRoad:
+        """Arrays for the kernel, with surface parameters packed for ``tyre``.
+
+        ``fn`` (N) is the normal load at which ``peak_mu`` is evaluated: one number, or one
+        per wheel (then ``peak_mu`` has a column per wheel). The packed table itself does not
+        depend on the load (the tyre laws take the load at run time).
+        """
         names = tuple(dict.fromkeys(s.surface for s in self.params.segments))
         table = np.array([tyre.pack_surface(self.surfaces[n], name=f"surface {n!r}") for n in names])
-        peak = np.array([tyre.peak_mu(self.surfaces[n], fn) for n in names])
+        if np.ndim(fn) == 0:
+            peak = np.array([tyre.peak_mu(self.surfaces[n], float(fn)) for n in names])
+        else:
+            loads = [float(f) for f in fn]  # type: ignore[union-attr]
+            peak = np.array([[tyre.peak_mu(self.surfaces[n], f) for f in loads] for n in names])
+            peak = peak.reshape(len(names), len(loads))
         seg = np.array([names.index(s.surface) for s in self.params.segments], dtype=np.int64)
         return PackedRoad(starts=self._starts.copy(), segment_surface=seg, table=table, names=names,
                           peak_mu=peak)

@@ -32,26 +32,26 @@ state of each wheel is one row of :class:`ToneState`.
 from __future__ import annotations
 
 import math
-from enum import IntEnum
 from typing import Any
 
 from numba.extending import register_jitable
 
-__all__ = ["N_TONE_STATE", "ToneState", "tone_wheel_edges", "tone_wheel_speed", "tone_wheel_start"]
+from flatbrake.layout import Layout, Slot
+
+__all__ = ["N_TONE_STATE", "TONE_STATE", "ToneState", "tone_wheel_edges", "tone_wheel_speed",
+           "tone_wheel_start"]
 
 
-class ToneState(IntEnum):
-    """Per-wheel state of the tone-wheel sensor."""
+#: Per-wheel state of the tone-wheel sensor.
+TONE_STATE = Layout("tone-wheel state", [
+    Slot("NEXT_EDGE", "rad", 0.0, "rim angle of the next tooth edge"),
+    Slot("LAST_EDGE", "s", 0.0, "time of the last edge"),
+    Slot("INTERVAL", "s", 0.0, "time between the last two edges; 0 if not known yet"),
+    Slot("EDGES", "-", 0.0, "edges seen since t = 0"),
+], enum="ToneState")
+ToneState = TONE_STATE.index
 
-    NEXT_EDGE = 0  #: rim angle of the next tooth edge (rad)
-    LAST_EDGE = 1  #: time of the last edge (s)
-    INTERVAL = 2  #: time between the last two edges (s); 0 if not known yet
-    EDGES = 3  #: edges seen since t = 0
-
-
-N_TONE_STATE = len(ToneState)
-
-_NEXT, _LAST, _INT, _EDGES = (int(s) for s in ToneState)
+N_TONE_STATE = TONE_STATE.size
 
 
 @register_jitable
@@ -63,14 +63,14 @@ def tone_wheel_start(tw: Any, theta0: float, omega0: float, t0: float, pitch: fl
     has no known interval (reads 0 until two edges have passed).
     """
     k = math.floor(theta0 / pitch)
-    tw[_NEXT] = (k + 1.0) * pitch
-    tw[_EDGES] = 0.0
+    tw[ToneState.NEXT_EDGE] = (k + 1.0) * pitch
+    tw[ToneState.EDGES] = 0.0
     if omega0 > 0.0:
-        tw[_LAST] = t0 - (theta0 - k * pitch) / omega0
-        tw[_INT] = pitch / omega0
+        tw[ToneState.LAST_EDGE] = t0 - (theta0 - k * pitch) / omega0
+        tw[ToneState.INTERVAL] = pitch / omega0
     else:
-        tw[_LAST] = t0
-        tw[_INT] = 0.0
+        tw[ToneState.LAST_EDGE] = t0
+        tw[ToneState.INTERVAL] = 0.0
 
 
 @register_jitable
@@ -82,19 +82,19 @@ def tone_wheel_edges(tw: Any, theta_a: float, theta_b: float, t_a: float, h: flo
     """
     if theta_b <= theta_a:
         return
-    while theta_b >= tw[_NEXT]:
-        t_e = t_a + h * (tw[_NEXT] - theta_a) / (theta_b - theta_a)
-        tw[_INT] = t_e - tw[_LAST]
-        tw[_LAST] = t_e
-        tw[_NEXT] += pitch
-        tw[_EDGES] += 1.0
+    while theta_b >= tw[ToneState.NEXT_EDGE]:
+        t_e = t_a + h * (tw[ToneState.NEXT_EDGE] - theta_a) / (theta_b - theta_a)
+        tw[ToneState.INTERVAL] = t_e - tw[ToneState.LAST_EDGE]
+        tw[ToneState.LAST_EDGE] = t_e
+        tw[ToneState.NEXT_EDGE] += pitch
+        tw[ToneState.EDGES] += 1.0
 
 
 @register_jitable
 def tone_wheel_speed(tw: Any, t: float, pitch: float, timeout: float) -> float:
     """Wheel speed the sensor reports at time ``t`` (rad/s); see the module docstring."""
-    interval = tw[_INT]
-    since = t - tw[_LAST]
+    interval = tw[ToneState.INTERVAL]
+    since = t - tw[ToneState.LAST_EDGE]
     if interval <= 0.0 or since >= timeout:
         return 0.0
     return pitch / max(interval, since)
