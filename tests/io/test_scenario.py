@@ -40,7 +40,7 @@ def minimal() -> dict:
     """The smallest valid scenario mapping."""
     return {
         "name": "t", "description": "test", "initial_speed_kmh": 100.0,
-        "plant": {"model": "rigid-wheel"}, "tyre": {"kind": "lugre"},
+        "plant": {"model": "quarter-car"}, "tyre": {"kind": "lugre"},
         "road": {"segments": [{"start": 0.0, "surface": "dry"}]},
         "controller": {"name": "full"},
         "request": {"times": [0.0, 0.0], "decel": [0.0, 10.0]},
@@ -69,7 +69,7 @@ def test_builtin_contents() -> None:
     """Speeds, requests, surfaces and plants as documented in docs/scenarios.md."""
     for s in SURFACES:
         e = load_scenario(f"emergency-{s}")
-        assert e.initial_speed_kmh == 100.0 and e.plant.model == "rigid-wheel" and e.tyre.kind == "lugre"
+        assert e.initial_speed_kmh == 100.0 and e.plant.model == "quarter-car" and e.tyre.kind == "lugre"
         assert e.request.decel[-1] == pytest.approx(1.2 * G, rel=1e-6)
         assert [seg.surface for seg in e.road.segments] == [s]
         c = load_scenario(f"comfort-{s}")
@@ -284,7 +284,7 @@ def test_toml_writer_comments_and_arrays_of_tables() -> None:
 def test_scenario_default_object_is_valid() -> None:
     s = Scenario()
     assert s.surface_map()["dry"] == builtin_surface("dry")
-    assert scenario_to_dict(s)["plant"]["model"] == "rigid-wheel"
+    assert scenario_to_dict(s)["plant"]["model"] == "quarter-car"
 
 
 # -- controller tables (nested parameter groups) ---------------------------------------

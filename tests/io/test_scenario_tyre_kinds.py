@@ -41,7 +41,7 @@ decel = [0.0, 11.8]
 """
 
 
-def write(tmp_path: Path, *, model: str = "rigid-wheel", kind: str = "lugre", tir: str = "",
+def write(tmp_path: Path, *, model: str = "quarter-car", kind: str = "lugre", tir: str = "",
           surfaces: str = "", second: str = "ice") -> Path:
     path = tmp_path / "s.toml"
     path.write_text(BASE.format(model=model, kind=kind, tir=tir, surfaces=surfaces, second=second))

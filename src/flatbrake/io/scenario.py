@@ -84,7 +84,6 @@ from flatbrake.vehicle.params import (
     SensorParams,
     SimParams,
 )
-from flatbrake.vehicle.quarter_car import QuarterCar
 from flatbrake.vehicle.registry import PLANTS, get_plant
 
 __all__ = [
@@ -123,9 +122,13 @@ class _PlantSectionMethods:
     model: str
 
     def check(self) -> None:
-        if self.model not in PLANTS:
+        cls = get_plant(self.model)  # ParameterError listing the registered plants
+        missing = [f.name for f in dataclasses.fields(cls.Params)  # type: ignore[arg-type]
+                   if not hasattr(self, f.name)]
+        missing += [key for key in cls.sub_params if not hasattr(self, key)]
+        if missing:
             raise ParameterError(
-                f"plant.model = {self.model!r} is not a known plant; known: {', '.join(sorted(PLANTS))}"
+                f"plant.model = {self.model!r}: the [plant] table has no {', '.join(missing)}"
             )
         super().check()  # type: ignore[misc]
 
@@ -160,7 +163,7 @@ def _plant_section() -> type:
             if groups.setdefault(key, pcls) is not pcls:  # pragma: no cover - a programming error
                 raise RuntimeError(f"plant parameter group {key!r} has two classes")
     names = ", ".join(PLANTS)
-    fields: list[Any] = [("model", str, field(default=QuarterCar.name, metadata={
+    fields: list[Any] = [("model", str, field(default=next(iter(PLANTS)), metadata={
         "doc": f"plant model, a registered plant: {names}", "unit": ""}))]
     fields += [(key, pcls, field(default_factory=pcls)) for key, pcls in groups.items()]
     section = dataclasses.make_dataclass(

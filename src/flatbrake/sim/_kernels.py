@@ -50,6 +50,7 @@ from flatbrake.control.base import MeasIndex
 from flatbrake.control.registry import step_by_tag
 from flatbrake.layout import Layout, Slot
 from flatbrake.vehicle.actuator import ActState, actuator_update
+from flatbrake.vehicle.plant import WHEEL_OUTPUTS
 from flatbrake.vehicle.registry import rate_by_tag, rhs_by_tag
 from flatbrake.vehicle.road import wheel_surfaces
 from flatbrake.vehicle.tone_wheel import tone_wheel_edges, tone_wheel_speed
@@ -140,11 +141,10 @@ class StopReason(IntEnum):
     T_MAX = 2
 
 
-#: Recorded per-wheel quantities (middle axis of ``rec.w``).
+#: Recorded per-wheel quantities (middle axis of ``rec.w``): the plant's outputs (brake force
+#: and wheel torque 0 at standstill), then actuator, controller and sensor quantities.
 WREC = Layout("recorded wheel quantities", [
-    Slot("BRAKE_FORCE", "N", 0.0, "tyre brake force (0 at standstill)"),
-    Slot("FN", "N", 0.0, "normal load"),
-    Slot("WHEEL_TORQUE", "N m", 0.0, "torque on the braked body other than the brake (0 at standstill)"),
+    *WHEEL_OUTPUTS.slots,
     Slot("BRAKE_TORQUE", "N m", 0.0, "applied brake torque"),
     Slot("TORQUE_REQUEST", "N m", 0.0, "controller's torque command"),
     Slot("OMEGA_MEAS", "rad/s", 0.0, "measured wheel speed"),

@@ -114,14 +114,14 @@ class KmResult:
     runs: int
 
 
-def _constant_torque_run(model: str, car: QuarterCarParams, groups: PlantGroups, tyre_kind: str,
+def _constant_torque_run(model: str, car: QuarterCarParams, groups: PlantGroups | None, tyre_kind: str,
                          surface: LuGreParams, torque: float, sim: SimParams) -> tuple[float | None, bool]:
     from flatbrake.control.registry import make_controller
     from flatbrake.sim.simulator import controller_env, make_plant, simulate
     from flatbrake.vehicle.road import Road
     from flatbrake.vehicle.tyre_spec import TyreSpec
 
-    plant = make_plant(model, car, TyreSpec(kind=tyre_kind), **dict(groups))
+    plant = make_plant(model, car, TyreSpec(kind=tyre_kind), **dict(groups or ()))
     actuator = ActuatorParams(kind="ideal", torque_max=max(torque, 1.0) * 1.01)
     ctrl = make_controller("constant", {"torque": torque}, controller_env(plant, sim, actuator))
     road = Road(RoadParams(segments=(RoadSegment(start=0.0, surface="surface"),)), {"surface": surface})
@@ -131,7 +131,7 @@ def _constant_torque_run(model: str, car: QuarterCarParams, groups: PlantGroups,
 
 
 @functools.lru_cache(maxsize=256)
-def k_m(model: str, car: QuarterCarParams, groups: PlantGroups, tyre_kind: str, surface: LuGreParams,
+def k_m(model: str, car: QuarterCarParams, groups: PlantGroups | None, tyre_kind: str, surface: LuGreParams,
         *, dt_plant: float = 1e-4, dt_control: float = 1e-3, rel_tol: float = 1e-3) -> KmResult:
     """k_M of one wheel on one surface by a constant-torque sweep (cached in memory).
 
@@ -142,9 +142,9 @@ def k_m(model: str, car: QuarterCarParams, groups: PlantGroups, tyre_kind: str, 
         ``rigid-ring``, ...).
     car : QuarterCarParams
         Plant parameters.
-    groups : tuple of (str, Params)
+    groups : tuple of (str, Params) or None
         The plant's further parameter groups (``(("rigid_ring", RigidRingParams()),)``; ``()``
-        for none), a tuple so that the sweep can be cached.
+        or None for none), a tuple so that the sweep can be cached.
     tyre_kind : str
         Tyre model of the plant (``lugre``, ``lugre-ideal``).
     surface : LuGreParams

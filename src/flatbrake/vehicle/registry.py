@@ -115,7 +115,7 @@ def get_plant(name: str) -> type[Plant]:
         return PLANTS[name]
     except KeyError:
         raise ParameterError(
-            f"plant.model = {name!r} is not a known plant; known: {', '.join(sorted(PLANTS))}"
+            f"plant.model = {name!r} is not one of: {', '.join(PLANTS)} (the registered plants)"
         ) from None
 
 
