@@ -50,7 +50,7 @@ def test_stopping_distance_and_trajectory_match_radau(controller, params, torque
     tp = TyreSpec().pack_surface(LUGRE_SET_B)
     ref = reference_stop(plant, tp, torque, V0, v_stop=0.05, method="Radau", rtol=1e-10)
     assert res.stopped and not math.isnan(ref.t_stop)
-    # stated tolerances: stopping distance 1 cm (issue 3), trajectory 1 mm/s and 0.01 rad/s
+    # accuracy targets: stopping distance 1 cm, trajectory 1 mm/s and 0.01 rad/s
     assert res.vehicle["x"][-1] == pytest.approx(ref.x_stop[0], abs=0.01)
     assert res.meta["stop_time"] == pytest.approx(ref.t_stop, abs=1e-3)
     xs = ref.sol(res.t[:-1])
