@@ -11,7 +11,7 @@ from flatbrake.errors import ParameterError
 from flatbrake.tyre.burckhardt import BURCKHARDT_SURFACES
 from flatbrake.vehicle.params import RoadParams, RoadSegment
 from flatbrake.vehicle.road import Road
-from flatbrake.vehicle.tyre_spec import TyreSpec
+from flatbrake.vehicle.tyre_spec import MagicFormulaSurface, TyreSpec
 
 SURF = {"dry": BURCKHARDT_SURFACES["dry"], "ice": BURCKHARDT_SURFACES["ice"]}
 JUMP = RoadParams(segments=(RoadSegment(start=0.0, surface="dry"), RoadSegment(start=15.0, surface="ice"),
@@ -31,6 +31,18 @@ def test_pack_shares_rows_between_segments_of_one_surface():
     assert list(packed.segment_surface) == [0, 1, 0]
     assert packed.table.shape[0] == 2
     assert packed.peak_mu[1] == pytest.approx(0.05, rel=1e-6)  # ice: c1 with c3 = 0
+
+
+def test_pack_gives_the_peak_per_wheel_at_its_own_load():
+    tyre = TyreSpec(kind="magic-formula")
+    surfaces = {"dry": MagicFormulaSurface(B=10.0, C=1.65, D=0.9, E=0.1)}
+    road = Road(RoadParams(), surfaces)
+    one = road.pack(tyre, 4000.0)
+    per_wheel = road.pack(tyre, (4000.0, 2500.0))
+    assert per_wheel.peak_mu.shape == (1, 2)
+    assert per_wheel.peak_mu[0, 0] == one.peak_mu[0]
+    assert np.array_equal(per_wheel.table, one.table)
+    assert per_wheel.peak_mu[0, 1] == tyre.peak_mu(surfaces["dry"], 2500.0)
 
 
 def test_unknown_surface_is_named_with_the_defined_ones():

@@ -222,6 +222,10 @@ class Plant(ABC):
         """Number of states."""
         return self.STATE.size
 
+    def describe(self) -> str:
+        """The packed parameter vector and the initial layout of the state, as readable tables."""
+        return f"{self.PARAM.describe(self._pp)}\n{self.STATE.describe()}"
+
     # -- numpy reference path ----------------------------------------------------------------
     def _tables(self, road_tyre: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         table = np.atleast_2d(np.asarray(road_tyre, dtype=float))
