@@ -9,6 +9,7 @@ standstill speed :math:`v_s` it travels :math:`(v_0^2 - v_s^2)/(2\\mu g)` in
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -18,6 +19,8 @@ from numba.extending import register_jitable
 
 from flatbrake.constants import G
 from flatbrake.control.registry import make_controller
+from flatbrake.errors import ScenarioError
+from flatbrake.io import scenario as S
 from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 from flatbrake.sim import _kernels as K
@@ -122,3 +125,17 @@ def test_a_registered_plant_runs_in_memory_only() -> None:
              sensors=SensorParams(), road=Road.uniform(LUGRE_SET_B))
     assert PointMass.kind in _plant_codes(K.entry_points(False).run_compiled)
     assert PointMass.kind not in _plant_codes(K.entry_points(True).run_compiled)
+
+
+def test_the_scenario_schema_reads_the_registry() -> None:
+    data = S.scenario_to_dict(S.load_scenario("emergency-dry"))
+    data["plant"]["model"] = "point-mass"
+    # the [plant] table was built before the point mass was registered: it lacks its keys
+    with pytest.raises(ScenarioError, match=r"plant\.model = 'point-mass': the \[plant\] table has no mu"):
+        S.scenario_from_dict(data)
+    section = S._plant_section()  # built now, it has them (mass, radius shared with the quarter car)
+    names = {f.name for f in dataclasses.fields(section)}
+    assert {"model", "mass", "radius", "mu", "rigid_ring"} <= names
+    plant = section(model="point-mass", mass=900.0, mu=0.4)
+    params, groups = plant.plant_params()
+    assert params == PointMassParams(mass=900.0, mu=0.4, radius=plant.radius) and groups == {}

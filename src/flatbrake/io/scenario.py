@@ -130,6 +130,7 @@ class _PlantSectionMethods:
             raise ParameterError(
                 f"plant.model = {self.model!r}: the [plant] table has no {', '.join(missing)}"
             )
+        self.plant_params()  # the model's own parameter class checks its values and relations
         super().check()  # type: ignore[misc]
 
     def plant_params(self) -> tuple[Params, dict[str, Params]]:
@@ -148,29 +149,35 @@ class _PlantSectionMethods:
 def _plant_section() -> type:
     """The ``[plant]`` table from the plant registry.
 
-    Its keys are those of the plants' parameter class (shared by the built-in plants), the
-    ``model`` (a registry name) and one sub-table per further parameter group of any plant
-    (``[plant.rigid_ring]``). A plant registered later can be simulated directly; in a
-    scenario it is accepted if its parameters fit this table.
+    Keys: ``model`` (a registry name), the fields of every registered plant's parameter class
+    (the first plant's class is the base, so its properties such as ``normal_load`` are the
+    section's; a key that several classes declare appears once, as first declared, and each
+    plant's own class checks its values when the scenario is validated), and one sub-table
+    per further parameter group (``[plant.rigid_ring]``).
     """
-    bases = {cls.Params for cls in PLANTS.values()}
-    if len(bases) != 1:  # pragma: no cover - a programming error, caught on import
-        names = sorted(b.__name__ for b in bases)
-        raise RuntimeError(f"the built-in plants' parameter classes differ: {names}")
-    groups: dict[str, type[Params]] = {}
-    for cls in PLANTS.values():
+    classes = list(PLANTS.values())
+    base = classes[0].Params
+    taken = {f.name for f in dataclasses.fields(base)}  # type: ignore[arg-type]
+    fields: list[Any] = [("model", str, field(default=classes[0].name, metadata={
+        "doc": f"plant model, a registered plant: {', '.join(PLANTS)}", "unit": ""}))]
+    for cls in classes:
+        hints = typing.get_type_hints(cls.Params)
+        for f in dataclasses.fields(cls.Params):  # type: ignore[arg-type]
+            if f.name not in taken:
+                taken.add(f.name)
+                copy = field(default=f.default, default_factory=f.default_factory, metadata=f.metadata)
+                fields.append((f.name, hints[f.name], copy))
+    for cls in classes:
         for key, pcls in cls.sub_params.items():
-            if groups.setdefault(key, pcls) is not pcls:  # pragma: no cover - a programming error
-                raise RuntimeError(f"plant parameter group {key!r} has two classes")
-    names = ", ".join(PLANTS)
-    fields: list[Any] = [("model", str, field(default=next(iter(PLANTS)), metadata={
-        "doc": f"plant model, a registered plant: {names}", "unit": ""}))]
-    fields += [(key, pcls, field(default_factory=pcls)) for key, pcls in groups.items()]
+            if key not in taken:
+                taken.add(key)
+                fields.append((key, pcls, field(default_factory=pcls)))
+    groups = [k for cls in classes for k in cls.sub_params]
     section = dataclasses.make_dataclass(
-        "PlantSection", fields, bases=(_PlantSectionMethods, *bases), frozen=True,
+        "PlantSection", fields, bases=(_PlantSectionMethods, base), frozen=True,
         namespace={"label": "plant", "__doc__": (
-            "The ``[plant]`` table: the plant parameters plus ``model`` (a registry name: "
-            f"{names}) and the parameter groups {', '.join(groups) or '(none)'} "
+            f"The ``[plant]`` table: ``model`` (a registry name: {', '.join(PLANTS)}), the plant "
+            f"parameters and the parameter groups {', '.join(groups) or '(none)'} "
             "(thesis §2.6, §2.6.1, ``docs/plants.md``).")},
     )
     section.__module__ = __name__
