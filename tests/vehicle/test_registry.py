@@ -82,3 +82,21 @@ def test_scenario_plant_model_is_the_registry_name() -> None:
             "controller": {"name": "full"}, "request": {"times": [0.0], "decel": [9.81]}}
     with pytest.raises(ScenarioError, match=r"plant\.model = 'rigid-wheel' is not one of: quarter-car"):
         scenario_from_dict(data)
+
+
+def test_an_unregistered_plant_class_is_not_simulated() -> None:
+    from flatbrake.control.registry import make_controller
+    from flatbrake.sim.simulator import controller_env, simulate
+    from flatbrake.tyre.lugre import LUGRE_SET_B
+    from flatbrake.vehicle.params import ActuatorParams, RequestParams, SensorParams, SimParams
+    from flatbrake.vehicle.road import Road
+
+    class Tweaked(QuarterCar):  # inherits the quarter car's name and kernel code
+        pass
+
+    plant = Tweaked(QuarterCarParams(), TyreSpec())
+    sim, act = SimParams(), ActuatorParams()
+    ctrl = make_controller("full", {}, controller_env(plant, sim, act))
+    with pytest.raises(ParameterError, match="Tweaked is not registered"):
+        simulate(plant, ctrl, v0=10.0, request=RequestParams(), sim=sim, actuator=act, sensors=SensorParams(),
+                 road=Road.uniform(LUGRE_SET_B))

@@ -40,7 +40,7 @@ from flatbrake.vehicle.params import (
     SimParams,
 )
 from flatbrake.vehicle.plant import Plant
-from flatbrake.vehicle.registry import is_builtin_plant, make_plant, plant_tag
+from flatbrake.vehicle.registry import PLANTS, is_builtin_plant, make_plant, plant_tag
 from flatbrake.vehicle.road import Road
 from flatbrake.vehicle.tone_wheel import TONE_STATE, tone_wheel_start
 
@@ -64,6 +64,13 @@ def _check_inputs(plant: Plant, controller: Controller, v0: float, request: Requ
                            ("road", road, Road)):
         if not isinstance(obj, cls):
             raise ParameterError(f"{name} must be a {cls.__name__}, got {type(obj).__name__}")
+    if PLANTS.get(plant.name) is not type(plant):
+        # the kernel dispatches on the registered class's code: an unregistered (sub)class
+        # would run another plant's physics
+        raise ParameterError(
+            f"plant class {type(plant).__name__} is not registered; add it with "
+            "flatbrake.vehicle.registry.register_plant"
+        )
     if isinstance(v0, bool) or not isinstance(v0, (int, float)) or not math.isfinite(v0):
         raise ParameterError(f"v0 = {v0!r} m/s must be a finite number")
     if not sim.v_stop < v0 <= 150.0:
