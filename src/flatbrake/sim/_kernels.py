@@ -461,6 +461,53 @@ def _standstill(vel_idx: Any, x: Any, locked: Any) -> None:
 
 
 @register_jitable
+def _hold_step(model: Any, state: Any, rec: Any, i: int, record_now: bool) -> None:
+    """Plant step ``i`` at standstill: the state is frozen, time and the records advance."""
+    clock, wwork, dt = state.clock, state.wwork, model.fconf[FConf.DT]
+    if record_now:
+        _record(model, state, rec, i * dt, state.x, 0.0, wwork[WWork.MB_START], False)
+    clock[Clock.STEP] = i + 1
+    clock[Clock.HOLD_LEFT] -= 1
+    if clock[Clock.HOLD_LEFT] <= 0:
+        _record(model, state, rec, (i + 1) * dt, state.x, 0.0, wwork[WWork.MB_END], False)
+        clock[Clock.STATUS] = Status.DONE
+
+
+@register_jitable
+def _stop(model: Any, state: Any, rec: Any, t: float, th: float) -> None:
+    """The standstill at ``t + th dt`` (the state already interpolated there): record it, then hold or end."""
+    iconf, x, locked, work, wwork = model.iconf, state.x, state.locked, state.work, state.wwork
+    ma, me, ms = wwork[WWork.MB_START], wwork[WWork.MB_END], wwork[WWork.MB_STAGE]
+    dt = model.fconf[FConf.DT]
+    for w in range(iconf[IConf.N_WHEELS]):
+        ms[w] = ma[w] + th * (me[w] - ma[w])
+    _eval(model.ptag, model.pp, x, ms, locked, model.table, state.surf, work[Work.K2], wwork[WWork.FB],
+          wwork[WWork.FN], wwork[WWork.TQ])
+    _record(model, state, rec, t + th * dt, x, work[Work.K2][iconf[IConf.IVX]], ms, True)
+    state.fclock[FClock.T_STOP] = t + th * dt
+    state.clock[Clock.STOP_REASON] = StopReason.STANDSTILL
+    _standstill(model.vel_idx, x, locked)
+    if iconf[IConf.HOLD_STEPS] > 0:
+        state.clock[Clock.STATUS] = Status.HOLD
+        state.clock[Clock.HOLD_LEFT] = iconf[IConf.HOLD_STEPS]
+    else:
+        state.clock[Clock.STATUS] = Status.DONE
+
+
+@register_jitable
+def _time_out(model: Any, state: Any, rec: Any, i: int) -> None:
+    """Step ``i`` was the last before ``t_max``: record its end and stop the run."""
+    x, work, wwork = state.x, state.work, state.wwork
+    me = wwork[WWork.MB_END]
+    _eval(model.ptag, model.pp, x, me, state.locked, model.table, state.surf, work[Work.K2], wwork[WWork.FB],
+          wwork[WWork.FN], wwork[WWork.TQ])
+    _record(model, state, rec, (i + 1) * model.fconf[FConf.DT], x, work[Work.K2][model.iconf[IConf.IVX]], me,
+            True)
+    state.clock[Clock.STOP_REASON] = StopReason.T_MAX
+    state.clock[Clock.STATUS] = Status.DONE
+
+
+@register_jitable
 def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
     """Advance the run by up to ``n`` plant steps under the held controller torque.
 
@@ -468,11 +515,11 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
     ``record_every`` steps), stiffness -> sub-steps, RK4 with lock events, tone-wheel
     edges, standstill / time-out logic.
     """
-    iconf, fconf, pp, widx, vel_idx = model.iconf, model.fconf, model.pp, model.widx, model.vel_idx
-    table, seg_start, seg_surf, ap = model.table, model.seg_start, model.seg_surf, model.ap
-    offset, ptag = model.offset, model.ptag
+    iconf, fconf, pp, widx, table = model.iconf, model.fconf, model.pp, model.widx, model.table
+    seg_start, seg_surf, ap, offset = model.seg_start, model.seg_surf, model.ap, model.offset
+    ptag = model.ptag
     x, ast, abuf, locked, tone = state.x, state.act, state.abuf, state.locked, state.tone
-    u_cmd, clock, fclock, surf = state.u_cmd, state.clock, state.fclock, state.surf
+    u_cmd, clock, surf = state.u_cmd, state.clock, state.surf
     work, wwork, wseg = state.work, state.wwork, state.wseg
     teeth = iconf[IConf.TEETH]
     pitch = _TWO_PI / teeth if teeth > 0 else 1.0
@@ -481,7 +528,7 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
     dt = fconf[FConf.DT]
     ivx = iconf[IConf.IVX]
     vstop = fconf[FConf.V_STOP]
-    ma, me, ms = wwork[WWork.MB_START], wwork[WWork.MB_END], wwork[WWork.MB_STAGE]
+    ma, me = wwork[WWork.MB_START], wwork[WWork.MB_END]
     fb, fn, tq = wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ]
     k1, xold = work[Work.K1], work[Work.X_OLD]
     for _ in range(n):
@@ -495,13 +542,7 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
             me[w] = b
         record_now = i % iconf[IConf.RECORD_EVERY] == 0
         if clock[Clock.STATUS] == Status.HOLD:
-            if record_now:
-                _record(model, state, rec, t, x, 0.0, ma, False)
-            clock[Clock.STEP] = i + 1
-            clock[Clock.HOLD_LEFT] -= 1
-            if clock[Clock.HOLD_LEFT] <= 0:
-                _record(model, state, rec, (i + 1) * dt, x, 0.0, me, False)
-                clock[Clock.STATUS] = Status.DONE
+            _hold_step(model, state, rec, i, record_now)
             continue
         wheel_surfaces(x[iconf[IConf.IX]], offset, seg_start, seg_surf, wseg, surf)
         _eval(ptag, pp, x, ma, locked, table, surf, k1, fb, fn, tq)
@@ -532,23 +573,9 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
                 j = widx[1, w]
                 tone_wheel_edges(tone[w], xold[j], x[j], t, th * dt, pitch)
         if stopping:
-            for w in range(nw):
-                ms[w] = ma[w] + th * (me[w] - ma[w])
-            _eval(ptag, pp, x, ms, locked, table, surf, work[Work.K2], fb, fn, tq)
-            _record(model, state, rec, t + th * dt, x, work[Work.K2][ivx], ms, True)
-            fclock[FClock.T_STOP] = t + th * dt
-            clock[Clock.STOP_REASON] = StopReason.STANDSTILL
-            _standstill(vel_idx, x, locked)
-            if iconf[IConf.HOLD_STEPS] > 0:
-                clock[Clock.STATUS] = Status.HOLD
-                clock[Clock.HOLD_LEFT] = iconf[IConf.HOLD_STEPS]
-            else:
-                clock[Clock.STATUS] = Status.DONE
+            _stop(model, state, rec, t, th)
         elif i + 1 >= iconf[IConf.N_STEPS_MAX]:
-            _eval(ptag, pp, x, me, locked, table, surf, work[Work.K2], fb, fn, tq)
-            _record(model, state, rec, (i + 1) * dt, x, work[Work.K2][ivx], me, True)
-            clock[Clock.STOP_REASON] = StopReason.T_MAX
-            clock[Clock.STATUS] = Status.DONE
+            _time_out(model, state, rec, i)
 
 
 @register_jitable
