@@ -10,8 +10,8 @@ File layout (every table but ``[actuator]``, ``[sensors]`` and ``[sim]`` is requ
     description = "..."
     initial_speed_kmh = 100.0
 
-    [plant]                # QuarterCarParams fields + model
-    model = "rigid-wheel"  # or "rigid-ring"
+    [plant]                # the plant's parameters (QuarterCarParams fields) + model
+    model = "quarter-car"  # a registry name (flatbrake.vehicle.registry.PLANTS): or "rigid-ring"
     mass = 400.0
     [plant.rigid_ring]     # RigidRingParams (used when model = "rigid-ring")
 
@@ -79,11 +79,11 @@ from flatbrake.vehicle.params import (
     ActuatorParams,
     QuarterCarParams,
     RequestParams,
-    RigidRingParams,
     RoadParams,
     SensorParams,
     SimParams,
 )
+from flatbrake.vehicle.registry import PLANTS, get_plant
 
 __all__ = [
     "ControllerSection",
@@ -108,7 +108,6 @@ REQUIRED_KEYS: tuple[str, ...] = (
     "controller", "controller.name", "request", "request.times", "request.decel",
 )
 
-PLANT_MODELS = ("rigid-wheel", "rigid-ring")
 TYRE_KINDS = ("lugre", "lugre-ideal", "table", "burckhardt", "magic-formula")
 #: Tyre kind -> the SurfaceSpec field holding its surface parameters.
 _SURFACE_FIELD = {"lugre": "lugre", "lugre-ideal": "lugre", "table": "table", "burckhardt": "burckhardt",
@@ -116,24 +115,75 @@ _SURFACE_FIELD = {"lugre": "lugre", "lugre-ideal": "lugre", "table": "table", "b
 
 
 # -- parameter groups ------------------------------------------------------------------
-@dataclass(frozen=True)
-class PlantSection(QuarterCarParams):
-    """The ``[plant]`` table: quarter-car parameters plus the plant model.
+class _PlantSectionMethods:
+    """Methods of :class:`PlantSection` (the dataclass itself is built from the plant registry)."""
 
-    ``model = "rigid-wheel"`` is the quarter car of SPEC §3.1; ``"rigid-ring"`` adds the
-    belt of §3.2 with the parameters of ``[plant.rigid_ring]``.
-    """
+    model: str
 
-    label = "plant"
+    def check(self) -> None:
+        cls = get_plant(self.model)  # ParameterError listing the registered plants
+        missing = [f.name for f in dataclasses.fields(cls.Params)  # type: ignore[arg-type]
+                   if not hasattr(self, f.name)]
+        missing += [key for key in cls.sub_params if not hasattr(self, key)]
+        if missing:
+            raise ParameterError(
+                f"plant.model = {self.model!r}: the [plant] table has no {', '.join(missing)}"
+            )
+        self.plant_params()  # the model's own parameter class checks its values and relations
+        super().check()  # type: ignore[misc]
 
-    model: str = choice("rigid-wheel", PLANT_MODELS,
-                        doc="rigid-wheel quarter car (§3.1) or rigid-ring tyre (§3.2)")
-    rigid_ring: RigidRingParams = field(default_factory=RigidRingParams)
+    def plant_params(self) -> tuple[Params, dict[str, Params]]:
+        """The parameters ``make_plant(self.model, params, tyre, **groups)`` takes: ``(params, groups)``."""
+        cls = get_plant(self.model)
+        names = [f.name for f in dataclasses.fields(cls.Params)]  # type: ignore[arg-type]
+        params = cls.Params(**{n: getattr(self, n) for n in names})
+        return params, {key: getattr(self, key) for key in cls.sub_params}
 
     def quarter_car(self) -> QuarterCarParams:
-        """The plain :class:`QuarterCarParams` part (what the plant classes take)."""
+        """The plain :class:`QuarterCarParams` part (what the controllers' nominal model takes)."""
         names = [f.name for f in dataclasses.fields(QuarterCarParams)]
         return QuarterCarParams(**{n: getattr(self, n) for n in names})
+
+
+def _plant_section() -> type:
+    """The ``[plant]`` table from the plant registry.
+
+    Keys: ``model`` (a registry name), the fields of every registered plant's parameter class
+    (the first plant's class is the base, so its properties such as ``normal_load`` are the
+    section's; a key that several classes declare appears once, as first declared, and each
+    plant's own class checks its values when the scenario is validated), and one sub-table
+    per further parameter group (``[plant.rigid_ring]``).
+    """
+    classes = list(PLANTS.values())
+    base = classes[0].Params
+    taken = {f.name for f in dataclasses.fields(base)}  # type: ignore[arg-type]
+    fields: list[Any] = [("model", str, field(default=classes[0].name, metadata={
+        "doc": f"plant model, a registered plant: {', '.join(PLANTS)}", "unit": ""}))]
+    for cls in classes:
+        hints = typing.get_type_hints(cls.Params)
+        for f in dataclasses.fields(cls.Params):  # type: ignore[arg-type]
+            if f.name not in taken:
+                taken.add(f.name)
+                copy = field(default=f.default, default_factory=f.default_factory, metadata=f.metadata)
+                fields.append((f.name, hints[f.name], copy))
+    for cls in classes:
+        for key, pcls in cls.sub_params.items():
+            if key not in taken:
+                taken.add(key)
+                fields.append((key, pcls, field(default_factory=pcls)))
+    groups = [k for cls in classes for k in cls.sub_params]
+    section = dataclasses.make_dataclass(
+        "PlantSection", fields, bases=(_PlantSectionMethods, base), frozen=True,
+        namespace={"label": "plant", "__doc__": (
+            f"The ``[plant]`` table: ``model`` (a registry name: {', '.join(PLANTS)}), the plant "
+            f"parameters and the parameter groups {', '.join(groups) or '(none)'} "
+            "(thesis §2.6, §2.6.1, ``docs/plants.md``).")},
+    )
+    section.__module__ = __name__
+    return section
+
+
+PlantSection: Any = _plant_section()
 
 
 @dataclass(frozen=True)
@@ -556,8 +606,9 @@ def _fill_rigid_ring(data: dict[str, Any], tyre: dict[str, Any]) -> None:
     """Belt parameters from the ``.tir`` for the rigid-ring plant; keys in ``[plant.rigid_ring]`` win."""
     plant = data.get("plant")
     tir_file = tyre.get("tir_file", "")
-    if not (isinstance(plant, dict) and plant.get("model") == "rigid-ring" and isinstance(tir_file, str)
-            and tir_file):
+    model = plant.get("model") if isinstance(plant, dict) else None
+    cls = PLANTS.get(model) if isinstance(model, str) else None
+    if not (cls is not None and "rigid_ring" in cls.sub_params and isinstance(tir_file, str) and tir_file):
         return
     from flatbrake.tyre.tir import RIGID_RING_KEYS
 
