@@ -334,7 +334,7 @@ def run_bench(quick: bool = False, controller: str | None = None) -> dict[str, A
         t0 = time.perf_counter()
         K.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cc.params, cc.state0.copy(), 10**9)
         best_kernel = min(best_kernel, time.perf_counter() - t0)
-        steps = int(run.state[8][K.Clock.STEP])
+        steps = int(run.state.clock[K.Clock.STEP])
     n_sub = round(sim.dt_control / sim.dt_plant)
 
     best_sim = math.inf
@@ -398,7 +398,7 @@ def run_bench(quick: bool = False, controller: str | None = None) -> dict[str, A
         t0 = time.perf_counter()
         K.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cc.params, cc.state0.copy(), 10**9)
         best_ice = min(best_ice, time.perf_counter() - t0)
-        clock = run.state[8]
+        clock = run.state.clock
         ice_steps, ice_rk4, ice_max = int(clock[K.Clock.STEP]), int(clock[K.Clock.RK4_STEPS]), \
             int(clock[K.Clock.MAX_SUB])
 
