@@ -1,4 +1,4 @@
-r"""``bang-bang``: the slip controller of the MathWorks Simulink ABS demo (SPEC §5).
+r"""``bang-bang``: the slip controller of the MathWorks Simulink ABS demo (``docs/baselines.md`` §3).
 
 The demo ("Modeling an Anti-Lock Braking System", model ``sldemo_absbrake``, data script
 ``sldemo_absdata.m``) drives a brake pressure with the sign of the slip error through a
@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import IntEnum
 from typing import Any
 
 import numpy as np
@@ -45,11 +44,11 @@ from numba.extending import register_jitable
 
 from flatbrake.control.base import ArrayController, MeasIndex
 from flatbrake.control.slip_pi import estimated_slip, request_torque
+from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
-__all__ = ["BBParam", "BBState", "BangBangController", "BangBangParams", "bang_bang_step"]
-
-_T, _VX, _OM0 = int(MeasIndex.T), int(MeasIndex.VX), int(MeasIndex.OMEGA0)
+__all__ = ["BANG_BANG_PARAMS", "BANG_BANG_STATE", "BBParam", "BBState", "BangBangController",
+           "BangBangParams", "bang_bang_step"]
 
 
 @dataclass(frozen=True)
@@ -84,30 +83,28 @@ class BangBangParams(Params):
                         doc="mass braked by the controlled wheels, for the pedal map m re a / n")
 
 
-class BBState(IntEnum):
-    """Per-wheel controller state (block of :data:`N_BB_STATE` values per wheel)."""
+#: Per-wheel state block; wheel ``w``'s block starts at ``w * BANG_BANG_STATE.size``.
+BANG_BANG_STATE = Layout("bang-bang state", [
+    Slot("LAG", "1/s", 0.0, "output y of the hydraulic lag (pressure units/s)"),
+    Slot("PRESSURE", "-", 0.0, "integrated pressure P (pressure units)"),
+], enum="BBState")
+BBState = BANG_BANG_STATE.index
 
-    LAG = 0  #: output y of the hydraulic lag (pressure units/s)
-    PRESSURE = 1  #: integrated pressure P (pressure units)
+#: Packed parameter vector; the rolling radius of wheel ``i`` at ``RADIUS0 + i``.
+BANG_BANG_PARAMS = Layout("bang-bang parameters", [
+    Slot("TARGET", "-", 0.12, "target slip"),
+    Slot("KF", "N m", 1.0, "brake torque per pressure unit"),
+    Slot("P_MAX", "-", 2500.0, "pressure limit"),
+    Slot("RATE", "1/s", 5000.0, "pressure rate per unit of the sign (the lag's gain)"),
+    Slot("TAU", "s", 0.01, "time constant of the hydraulic lag"),
+    Slot("V_MIN", "m/s", 0.1, "slip estimate divides by max(vx, this)"),
+    Slot("FOLLOW", "-", 1.0, "1: the pedal bounds the pressure"),
+    Slot("MASS", "kg", 400.0, "mass braked by the controlled wheels (pedal map)"),
+    Slot("RADIUS0", "m", 0.31, "rolling radius of wheel 0"),
+], enum="BBParam", tail="rolling radius of wheels 1..n-1 (m)")
+BBParam = BANG_BANG_PARAMS.index
 
-
-class BBParam(IntEnum):
-    """Slots of the packed parameter vector."""
-
-    TARGET = 0
-    KF = 1
-    P_MAX = 2
-    RATE = 3
-    TAU = 4
-    V_MIN = 5
-    FOLLOW = 6
-    MASS = 7
-    RADIUS0 = 8  #: rolling radius of wheel i at RADIUS0 + i
-
-
-N_BB_STATE = len(BBState)
-_LAG, _P = int(BBState.LAG), int(BBState.PRESSURE)
-_TGT, _KF, _PMAX, _RATE, _TAU, _VMIN, _FOLLOW, _MASS, _R0 = (int(s) for s in BBParam)
+N_BB_STATE = BANG_BANG_STATE.size
 
 
 @register_jitable
@@ -117,29 +114,31 @@ def bang_bang_step(state: Any, params: Any, meas: Any, request: float, dt: float
     nw = torque_out.shape[0]
     if request <= 0.0:
         for w in range(nw):
-            state[N_BB_STATE * w + _LAG] = 0.0
-            state[N_BB_STATE * w + _P] = 0.0
+            st = state[N_BB_STATE * w:N_BB_STATE * (w + 1)]
+            st[BBState.LAG] = 0.0
+            st[BBState.PRESSURE] = 0.0
             torque_out[w] = 0.0
         outputs_out[0] = 0.0
         outputs_out[1] = 0.0
         outputs_out[2] = 0.0
         return
-    kf, k_r, tau = params[_KF], params[_RATE], params[_TAU]
+    kf, k_r, tau = params[BBParam.KF], params[BBParam.RATE], params[BBParam.TAU]
     a = math.exp(-dt / tau)
     for w in range(nw):
-        re = params[_R0 + w]
-        p_hi = params[_PMAX]
-        if params[_FOLLOW] != 0.0:
-            p_hi = min(p_hi, request_torque(request, params[_MASS], re, nw) / kf)
-        y = state[N_BB_STATE * w + _LAG]
-        p = min(state[N_BB_STATE * w + _P], p_hi)
-        slip = estimated_slip(meas[_VX], meas[_OM0 + w], re, params[_VMIN])
-        u = np.sign(params[_TGT] - slip)
+        st = state[N_BB_STATE * w:N_BB_STATE * (w + 1)]
+        re = params[BBParam.RADIUS0 + w]
+        p_hi = params[BBParam.P_MAX]
+        if params[BBParam.FOLLOW] != 0.0:
+            p_hi = min(p_hi, request_torque(request, params[BBParam.MASS], re, nw) / kf)
+        y = st[BBState.LAG]
+        p = min(st[BBState.PRESSURE], p_hi)
+        slip = estimated_slip(meas[MeasIndex.VX], meas[MeasIndex.OMEGA0 + w], re, params[BBParam.V_MIN])
+        u = np.sign(params[BBParam.TARGET] - slip)
         torque_out[w] = kf * p
         yu = k_r * u
         p_next = p + yu * dt + (y - yu) * tau * (1.0 - a)
-        state[N_BB_STATE * w + _P] = min(max(p_next, 0.0), p_hi)
-        state[N_BB_STATE * w + _LAG] = yu + (y - yu) * a
+        st[BBState.PRESSURE] = min(max(p_next, 0.0), p_hi)
+        st[BBState.LAG] = yu + (y - yu) * a
         if w == 0:
             outputs_out[0] = 1.0 if u >= 0.0 else 2.0
             outputs_out[1] = p
@@ -157,9 +156,9 @@ class BangBangController(ArrayController):
 
     def pack_params(self) -> np.ndarray:
         p: BangBangParams = self.params  # type: ignore[assignment]
-        head = [p.target_slip, p.kf, p.p_max, p.rate_gain, p.tau, p.slip_speed_min,
-                1.0 if p.follow_pedal else 0.0, p.mass]
-        return np.array(head + list(self.env.radius), dtype=float)
+        return BANG_BANG_PARAMS.pack(TARGET=p.target_slip, KF=p.kf, P_MAX=p.p_max, RATE=p.rate_gain,
+                                     TAU=p.tau, V_MIN=p.slip_speed_min, FOLLOW=1.0 if p.follow_pedal else 0.0,
+                                     MASS=p.mass, RADIUS0=self.env.radius[0], tail=self.env.radius[1:])
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(N_BB_STATE * self.env.n_wheels)

@@ -12,9 +12,17 @@ deceleration, and returns a brake torque per wheel. It has two execution paths:
   (process pools, FMU export).
 
 :class:`ArrayController` joins both: its logic is one numba-compilable function that the
-Python path interprets and the kernel compiles, so both paths give the same result.
-Adding a controller: one new file, one line in ``CONTROLLERS`` and (if compiled) one
-``elif`` in :func:`flatbrake.control.registry.compiled_step`.
+Python path interprets and the kernel compiles, so both paths give the same result. Its
+packed parameter and state vectors are best declared with :class:`flatbrake.layout.Layout`
+(slot names, units, defaults -> index enum, ``pack``, ``describe``), as the built-in
+controllers do.
+
+Adding a controller: one new file with the class, plus one line in
+:data:`flatbrake.control.registry.CONTROLLERS` -- or, from outside the package, one call of
+:func:`flatbrake.control.registry.register_controller`. A compiled controller needs a kernel
+code ``kind`` no other controller uses; the simulator's kernel finds its ``step_fn`` through
+the registry (nothing else to edit). Kernels that contain a controller registered at run
+time are compiled in memory, never into the on-disk cache.
 """
 
 from __future__ import annotations
@@ -22,15 +30,16 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import IntEnum
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from flatbrake.errors import ParameterError
+from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params
 
 __all__ = [
+    "MEASUREMENT",
     "ArrayController",
     "CompiledController",
     "Controller",
@@ -40,13 +49,15 @@ __all__ = [
 ]
 
 
-class MeasIndex(IntEnum):
-    """Layout of the kernel's measurement vector ``[t, vx, ax, omega_0, ..., omega_{n-1}]``."""
-
-    T = 0  #: sample time (s)
-    VX = 1  #: measured vehicle speed (m/s)
-    AX = 2  #: measured longitudinal acceleration dvx/dt (m/s^2), negative while braking
-    OMEGA0 = 3  #: measured speed of wheel 0 (rad/s); wheel i at OMEGA0 + i
+#: The kernel's measurement vector: ``[t, vx, ax, omega_0, omega_1, ..., omega_{n-1}]``.
+MEASUREMENT = Layout("measurement", [
+    Slot("T", "s", 0.0, "sample time"),
+    Slot("VX", "m/s", 0.0, "measured vehicle speed"),
+    Slot("AX", "m/s^2", 0.0, "measured longitudinal acceleration dvx/dt, negative while braking"),
+    Slot("OMEGA0", "rad/s", 0.0, "measured speed of wheel 0; wheel i at OMEGA0 + i"),
+], enum="MeasIndex", tail="measured speeds of wheels 1..n-1 (rad/s)")
+#: Index constants of :data:`MEASUREMENT` (``MeasIndex.T``, ``VX``, ``AX``, ``OMEGA0``).
+MeasIndex = MEASUREMENT.index
 
 
 @dataclass(frozen=True)
@@ -78,8 +89,14 @@ class Measurement:
                    np.array(a[o:o + n_wheels], dtype=float))
 
     def to_array(self) -> np.ndarray:
-        """As the kernel's measurement vector."""
-        return np.concatenate(([self.t, self.vx, self.ax], np.asarray(self.omega, dtype=float)))
+        """As the kernel's measurement vector (:data:`MEASUREMENT`)."""
+        omega = np.asarray(self.omega, dtype=float)
+        a = np.empty(MeasIndex.OMEGA0 + omega.size)
+        a[MeasIndex.T] = self.t
+        a[MeasIndex.VX] = self.vx
+        a[MeasIndex.AX] = self.ax
+        a[MeasIndex.OMEGA0:] = omega
+        return a
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-r"""``five-phase-abs``: rule-based ABS on wheel-acceleration thresholds (SPEC §5).
+r"""``five-phase-abs``: rule-based ABS on wheel-acceleration thresholds (``docs/baselines.md`` §1).
 
 A hybrid automaton in the manner of Pasillas-Lépine's five-phase formalisation of the
 Bosch ABS cycle (W. Pasillas-Lépine, "Hybrid modeling and limit cycle analysis for a class
@@ -54,11 +54,11 @@ from numba.extending import register_jitable
 
 from flatbrake.control.base import ArrayController, MeasIndex
 from flatbrake.control.slip_pi import request_torque
+from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
-__all__ = ["FiveParam", "FivePhaseController", "FivePhaseParams", "FiveState", "Phase", "five_phase_step"]
-
-_VX, _AX, _OM0 = int(MeasIndex.VX), int(MeasIndex.AX), int(MeasIndex.OMEGA0)
+__all__ = ["FIVE_PHASE_PARAMS", "FIVE_PHASE_STATE", "FiveParam", "FivePhaseController", "FivePhaseParams",
+           "FiveState", "Phase", "five_phase_step"]
 
 
 @dataclass(frozen=True)
@@ -117,61 +117,57 @@ class Phase(IntEnum):
     OFF = 6  #: below v_off
 
 
-class FiveState(IntEnum):
-    """Per-wheel controller state."""
+#: Per-wheel state block; wheel ``w``'s block starts at ``w * FIVE_PHASE_STATE.size``.
+FIVE_PHASE_STATE = Layout("five-phase-abs state", [
+    Slot("PHASE", "-", 0.0, "phase of the automaton (Phase)"),
+    Slot("TORQUE", "N m", 0.0, "commanded torque"),
+    Slot("MEMORY", "N m", 0.0, "torque at the last entry into phase 2"),
+    Slot("OMEGA_PREV", "rad/s", 0.0, "previous measured wheel speed"),
+    Slot("X2", "m/s^2", 0.0, "filtered x2 estimate"),
+    Slot("STARTED", "-", 0.0, "1 once OMEGA_PREV holds a sample"),
+    Slot("PHASE_TIME", "s", 0.0, "time spent in the current phase"),
+], enum="FiveState")
+FiveState = FIVE_PHASE_STATE.index
 
-    PHASE = 0
-    TORQUE = 1  #: commanded torque (N m)
-    MEMORY = 2  #: torque at the last entry into phase 2 (N m)
-    OMEGA_PREV = 3  #: previous measured wheel speed (rad/s)
-    X2 = 4  #: filtered x2 estimate (m/s^2)
-    STARTED = 5  #: 1 once OMEGA_PREV holds a sample
-    PHASE_TIME = 6  #: time spent in the current phase (s)
+#: Packed parameter vector; the rolling radius of wheel ``i`` at ``RADIUS0 + i``.
+FIVE_PHASE_PARAMS = Layout("five-phase-abs parameters", [
+    Slot("EPS", "m/s^2", 20.0, "threshold on x2 until the first release"),
+    Slot("K1", "N m/s", 8000.0, "phase 1 (and below v_off): torque rise rate"),
+    Slot("R2", "1/s", 10.0, "phase 2: torque fall rate per unit of the memorised torque"),
+    Slot("R4", "1/s", 2.5, "phase 4: torque rise rate per unit of the memorised torque"),
+    Slot("R5", "1/s", 1.0, "phase 5: slow rise rate per unit of the memorised torque"),
+    Slot("FILTER", "s", 0.002, "time constant of the low-pass on the x2 estimate"),
+    Slot("MASS", "kg", 400.0, "mass braked by the controlled wheels (pedal map)"),
+    Slot("V_OFF", "m/s", 2.0, "below this measured speed the ABS is off"),
+    Slot("HOLD_TIME", "s", 0.1, "phase 3 ends after this long without re-acceleration"),
+    Slot("RELEASE_EXIT", "-", 0.0, "phase 2 ends when x2 > this * eps"),
+    Slot("EPS_RATIO", "-", 2.0, "later threshold = ratio * n M_mem/(m re)"),
+    Slot("EPS_MIN", "m/s^2", 0.5, "lower bound of the scaled threshold"),
+    Slot("SLOW_GROWTH", "s", 0.3, "the phase-5 rate grows as exp(t/this)"),
+    Slot("TORQUE_MAX", "N m", 2500.0, "actuator torque limit"),
+    Slot("RADIUS0", "m", 0.31, "rolling radius of wheel 0"),
+], enum="FiveParam", tail="rolling radius of wheels 1..n-1 (m)")
+FiveParam = FIVE_PHASE_PARAMS.index
 
-
-class FiveParam(IntEnum):
-    """Slots of the packed parameter vector."""
-
-    EPS = 0
-    K1 = 1
-    R2 = 2
-    R4 = 3
-    R5 = 4
-    FILTER = 5
-    MASS = 6
-    V_OFF = 7
-    HOLD_TIME = 8
-    RELEASE_EXIT = 9
-    EPS_RATIO = 10
-    EPS_MIN = 11
-    SLOW_GROWTH = 12
-    TORQUE_MAX = 13
-    RADIUS0 = 14  #: rolling radius of wheel i at RADIUS0 + i
-
-
-N_FIVE_STATE = len(FiveState)
-_PH, _TQ, _MEM, _OMP, _X2, _STARTED, _TPH = (int(s) for s in FiveState)
-(_EPS, _K1, _R2, _R4, _R5, _FILT, _MASS, _VOFF, _THOLD, _EPSR, _EPSK, _EPSM, _GROW, _TMAX,
- _R0) = (int(s) for s in FiveParam)
-_IDLE, _APPLY, _RELEASE, _HOLD, _REAPPLY, _SLOW, _OFF = (float(p) for p in Phase)
+N_FIVE_STATE = FIVE_PHASE_STATE.size
 
 
 @register_jitable
 def next_phase(phase: float, x2: float, eps: float, eps_release: float, phase_time: float,
                hold_time: float) -> float:
     """Transition of the automaton on the x2 estimate and the time in the phase (module docstring)."""
-    if phase == _APPLY or phase == _SLOW:
-        return _RELEASE if x2 < -eps else phase
-    if phase == _RELEASE:
-        return _HOLD if x2 > eps_release else phase
-    if phase == _HOLD:
+    if phase == Phase.APPLY.value or phase == Phase.SLOW_APPLY.value:
+        return Phase.RELEASE.value if x2 < -eps else phase
+    if phase == Phase.RELEASE.value:
+        return Phase.HOLD.value if x2 > eps_release else phase
+    if phase == Phase.HOLD.value:
         if x2 > eps:
-            return _REAPPLY
+            return Phase.REAPPLY.value
         if x2 < -eps:
-            return _RELEASE
-        return _SLOW if phase_time >= hold_time else phase
-    if phase == _REAPPLY:
-        return _SLOW if x2 < eps else phase
+            return Phase.RELEASE.value
+        return Phase.SLOW_APPLY.value if phase_time >= hold_time else phase
+    if phase == Phase.REAPPLY.value:
+        return Phase.SLOW_APPLY.value if x2 < eps else phase
     return phase
 
 
@@ -180,55 +176,58 @@ def five_phase_step(state: Any, params: Any, meas: Any, request: float, dt: floa
                     torque_out: Any, outputs_out: Any) -> None:
     """One sample of the five-phase automaton for every wheel (module docstring)."""
     nw = torque_out.shape[0]
-    vx = meas[_VX]
-    alpha = dt / (params[_FILT] + dt)
+    vx = meas[MeasIndex.VX]
+    mass = params[FiveParam.MASS]
+    alpha = dt / (params[FiveParam.FILTER] + dt)
     for w in range(nw):
-        b = N_FIVE_STATE * w
-        re = params[_R0 + w]
-        omega = meas[_OM0 + w]
-        if state[b + _STARTED] != 0.0:
-            raw = re * (omega - state[b + _OMP]) / dt - meas[_AX]
-            state[b + _X2] += alpha * (raw - state[b + _X2])
-        state[b + _OMP] = omega
-        state[b + _STARTED] = 1.0
-        x2 = state[b + _X2]
+        st = state[N_FIVE_STATE * w:N_FIVE_STATE * (w + 1)]
+        re = params[FiveParam.RADIUS0 + w]
+        omega = meas[MeasIndex.OMEGA0 + w]
+        if st[FiveState.STARTED] != 0.0:
+            raw = re * (omega - st[FiveState.OMEGA_PREV]) / dt - meas[MeasIndex.AX]
+            st[FiveState.X2] += alpha * (raw - st[FiveState.X2])
+        st[FiveState.OMEGA_PREV] = omega
+        st[FiveState.STARTED] = 1.0
+        x2 = st[FiveState.X2]
         if request <= 0.0:
-            state[b + _PH] = _IDLE
-            state[b + _TQ] = 0.0
-            state[b + _MEM] = 0.0
+            st[FiveState.PHASE] = Phase.IDLE.value
+            st[FiveState.TORQUE] = 0.0
+            st[FiveState.MEMORY] = 0.0
         else:
-            m_hi = min(request_torque(request, params[_MASS], re, nw), params[_TMAX])
-            phase = state[b + _PH]
-            if phase == _IDLE:
-                phase = _APPLY
-            mem = state[b + _MEM]
-            eps = params[_EPS]
+            m_hi = min(request_torque(request, mass, re, nw), params[FiveParam.TORQUE_MAX])
+            phase = st[FiveState.PHASE]
+            if phase == Phase.IDLE.value:
+                phase = Phase.APPLY.value
+            mem = st[FiveState.MEMORY]
+            eps = params[FiveParam.EPS]
             if mem > 0.0:
-                eps = max(params[_EPSM], params[_EPSK] * nw * mem / (params[_MASS] * re))
-            if vx < params[_VOFF]:
-                phase = _OFF
+                eps = max(params[FiveParam.EPS_MIN], params[FiveParam.EPS_RATIO] * nw * mem / (mass * re))
+            if vx < params[FiveParam.V_OFF]:
+                phase = Phase.OFF.value
             else:
-                nxt = next_phase(phase, x2, eps, params[_EPSR] * eps, state[b + _TPH], params[_THOLD])
-                if nxt == _RELEASE and phase != _RELEASE:
-                    state[b + _MEM] = state[b + _TQ]
+                nxt = next_phase(phase, x2, eps, params[FiveParam.RELEASE_EXIT] * eps,
+                                 st[FiveState.PHASE_TIME], params[FiveParam.HOLD_TIME])
+                if nxt == Phase.RELEASE.value and phase != Phase.RELEASE.value:
+                    st[FiveState.MEMORY] = st[FiveState.TORQUE]
                 phase = nxt
-            mem = state[b + _MEM]
-            if phase == _APPLY or phase == _OFF:
-                rate = params[_K1]
-            elif phase == _RELEASE:
-                rate = -params[_R2] * mem
-            elif phase == _REAPPLY:
-                rate = params[_R4] * mem
-            elif phase == _SLOW:
-                rate = params[_R5] * mem * math.exp(state[b + _TPH] / params[_GROW])
+            mem = st[FiveState.MEMORY]
+            if phase == Phase.APPLY.value or phase == Phase.OFF.value:
+                rate = params[FiveParam.K1]
+            elif phase == Phase.RELEASE.value:
+                rate = -params[FiveParam.R2] * mem
+            elif phase == Phase.REAPPLY.value:
+                rate = params[FiveParam.R4] * mem
+            elif phase == Phase.SLOW_APPLY.value:
+                growth = math.exp(st[FiveState.PHASE_TIME] / params[FiveParam.SLOW_GROWTH])
+                rate = params[FiveParam.R5] * mem * growth
             else:
                 rate = 0.0
-            state[b + _TPH] = state[b + _TPH] + dt if phase == state[b + _PH] else dt
-            state[b + _PH] = phase
-            state[b + _TQ] = min(max(state[b + _TQ] + rate * dt, 0.0), m_hi)
-        torque_out[w] = state[b + _TQ]
+            st[FiveState.PHASE_TIME] = st[FiveState.PHASE_TIME] + dt if phase == st[FiveState.PHASE] else dt
+            st[FiveState.PHASE] = phase
+            st[FiveState.TORQUE] = min(max(st[FiveState.TORQUE] + rate * dt, 0.0), m_hi)
+        torque_out[w] = st[FiveState.TORQUE]
         if w == 0:
-            outputs_out[0] = state[b + _PH]
+            outputs_out[0] = st[FiveState.PHASE]
             outputs_out[1] = x2
 
 
@@ -243,10 +242,12 @@ class FivePhaseController(ArrayController):
 
     def pack_params(self) -> np.ndarray:
         p: FivePhaseParams = self.params  # type: ignore[assignment]
-        head = [p.eps, p.apply_rate, p.release_rate, p.reapply_rate, p.slow_rate, p.accel_filter, p.mass,
-                p.v_off, p.hold_time, p.release_exit, p.eps_ratio, p.eps_min, p.slow_growth_time,
-                self.env.torque_max]
-        return np.array(head + list(self.env.radius), dtype=float)
+        return FIVE_PHASE_PARAMS.pack(
+            EPS=p.eps, K1=p.apply_rate, R2=p.release_rate, R4=p.reapply_rate, R5=p.slow_rate,
+            FILTER=p.accel_filter, MASS=p.mass, V_OFF=p.v_off, HOLD_TIME=p.hold_time,
+            RELEASE_EXIT=p.release_exit, EPS_RATIO=p.eps_ratio, EPS_MIN=p.eps_min,
+            SLOW_GROWTH=p.slow_growth_time, TORQUE_MAX=self.env.torque_max, RADIUS0=self.env.radius[0],
+            tail=self.env.radius[1:])
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(N_FIVE_STATE * self.env.n_wheels)

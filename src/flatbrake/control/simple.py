@@ -13,18 +13,42 @@ import numpy as np
 from numba.extending import register_jitable
 
 from flatbrake.control.base import ArrayController, MeasIndex
+from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
 __all__ = [
+    "CONSTANT_PARAMS",
+    "CONSTANT_STATE",
+    "FULL_PARAMS",
     "ConstantController",
+    "ConstantParam",
     "ConstantParams",
+    "ConstantState",
     "FullController",
+    "FullParam",
     "FullParams",
     "NoBrakeController",
     "NoBrakeParams",
 ]
 
-_T = int(MeasIndex.T)
+#: Parameters of ``constant``.
+CONSTANT_PARAMS = Layout("constant parameters", [
+    Slot("TORQUE", "N m", 1000.0, "brake torque per wheel"),
+    Slot("RAMP_TIME", "s", 0.0, "time of the linear ramp from 0 (0: a step)"),
+], enum="ConstantParam")
+ConstantParam = CONSTANT_PARAMS.index
+
+#: State of ``constant``.
+CONSTANT_STATE = Layout("constant state", [
+    Slot("STARTED", "-", 0.0, "1 once the first sample is seen"),
+    Slot("T0", "s", 0.0, "time of the first sample"),
+], enum="ConstantState")
+ConstantState = CONSTANT_STATE.index
+
+#: Parameters of ``full``.
+FULL_PARAMS = Layout("full parameters", [Slot("TORQUE_MAX", "N m", 2500.0, "actuator torque limit")],
+                     enum="FullParam")
+FullParam = FULL_PARAMS.index
 
 
 @dataclass(frozen=True)
@@ -63,17 +87,17 @@ def no_brake_step(state: Any, params: Any, meas: Any, request: float, dt: float,
 @register_jitable
 def constant_step(state: Any, params: Any, meas: Any, request: float, dt: float,
                   torque_out: Any, outputs_out: Any) -> None:
-    r"""Constant torque ``params[0]``, ramped over ``params[1]`` s from the first sample.
+    r"""Constant torque ``TORQUE``, ramped over ``RAMP_TIME`` s from the first sample.
 
-    ``M = T min(1, (t - t_0)/t_r)`` (``t_r = 0``: ``M = T``); state ``[started, t_0]``. The
-    pedal request is ignored (this is the constant brake input of R13-H's k_M test).
+    ``M = T min(1, (t - t_0)/t_r)`` (``t_r = 0``: ``M = T``). The pedal request is ignored
+    (this is the constant brake input of R13-H's k_M test).
     """
-    if state[0] == 0.0:
-        state[0] = 1.0
-        state[1] = meas[_T]
-    ramp = params[1]
-    frac = 1.0 if ramp <= 0.0 else min(1.0, (meas[_T] - state[1]) / ramp)
-    m = params[0] * frac
+    if state[ConstantState.STARTED] == 0.0:
+        state[ConstantState.STARTED] = 1.0
+        state[ConstantState.T0] = meas[MeasIndex.T]
+    ramp = params[ConstantParam.RAMP_TIME]
+    frac = 1.0 if ramp <= 0.0 else min(1.0, (meas[MeasIndex.T] - state[ConstantState.T0]) / ramp)
+    m = params[ConstantParam.TORQUE] * frac
     for w in range(torque_out.shape[0]):
         torque_out[w] = m
     outputs_out[0] = 1.0 if m > 0.0 else 0.0
@@ -82,8 +106,8 @@ def constant_step(state: Any, params: Any, meas: Any, request: float, dt: float,
 @register_jitable
 def full_step(state: Any, params: Any, meas: Any, request: float, dt: float,
               torque_out: Any, outputs_out: Any) -> None:
-    """``torque_max`` (``params[0]``) on every wheel whenever ``request > 0``, else 0: locks the wheel."""
-    m = params[0] if request > 0.0 else 0.0
+    """``torque_max`` on every wheel whenever ``request > 0``, else 0: locks the wheel."""
+    m = params[FullParam.TORQUE_MAX] if request > 0.0 else 0.0
     for w in range(torque_out.shape[0]):
         torque_out[w] = m
     outputs_out[0] = 1.0 if m > 0.0 else 0.0
@@ -114,10 +138,10 @@ class ConstantController(ArrayController):
 
     def pack_params(self) -> np.ndarray:
         p: ConstantParams = self.params  # type: ignore[assignment]
-        return np.array([p.torque, p.ramp_time])
+        return CONSTANT_PARAMS.pack(TORQUE=p.torque, RAMP_TIME=p.ramp_time)
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(2)
+        return CONSTANT_STATE.defaults()
 
 
 class FullController(ArrayController):
@@ -129,7 +153,7 @@ class FullController(ArrayController):
     step_fn = staticmethod(full_step)
 
     def pack_params(self) -> np.ndarray:
-        return np.array([self.env.torque_max])
+        return FULL_PARAMS.pack(TORQUE_MAX=self.env.torque_max)
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(1)

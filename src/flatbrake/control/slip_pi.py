@@ -1,4 +1,4 @@
-r"""``slip-pi``: PI control of the wheel slip to a target slip, with anti-windup (SPEC §5).
+r"""``slip-pi``: PI control of the wheel slip to a target slip, with anti-windup (``docs/baselines.md`` §2).
 
 Shared by the baselines: the slip estimate :func:`estimated_slip` and the open-loop
 pedal map :func:`request_torque`.
@@ -44,9 +44,14 @@ import numpy as np
 from numba.extending import register_jitable
 
 from flatbrake.control.base import ArrayController, MeasIndex
+from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
 __all__ = [
+    "SLIP_PI_PARAMS",
+    "SLIP_PI_STATE",
+    "SPParam",
+    "SPState",
     "SlipPIController",
     "SlipPIMode",
     "SlipPIParams",
@@ -54,9 +59,6 @@ __all__ = [
     "request_torque",
     "slip_pi_step",
 ]
-
-_VX, _OM0 = int(MeasIndex.VX), int(MeasIndex.OMEGA0)
-
 
 @register_jitable
 def estimated_slip(vx: float, omega: float, re: float, v_min: float) -> float:
@@ -113,32 +115,29 @@ class SlipPIMode(IntEnum):
     LOW_SPEED = 3
 
 
-class SPState(IntEnum):
-    """Per-wheel controller state."""
+#: Per-wheel state block; wheel ``w``'s block starts at ``w * SLIP_PI_STATE.size``.
+SLIP_PI_STATE = Layout("slip-pi state", [
+    Slot("INTEGRATOR", "N m", 0.0, "integrator I"),
+    Slot("HELD", "N m", 0.0, "torque held below v_low"),
+    Slot("LOW", "-", 0.0, "1 once below v_low"),
+], enum="SPState")
+SPState = SLIP_PI_STATE.index
 
-    INTEGRATOR = 0  #: I (N m)
-    HELD = 1  #: torque held below v_low (N m)
-    LOW = 2  #: 1 once below v_low
+#: Packed parameter vector; the rolling radius of wheel ``i`` at ``RADIUS0 + i``.
+SLIP_PI_PARAMS = Layout("slip-pi parameters", [
+    Slot("TARGET", "-", 0.12, "target slip"),
+    Slot("KP", "N m s/m", 130.0, "proportional gain on the slip-velocity error"),
+    Slot("KI", "N m/m", 2000.0, "integral gain on the slip-velocity error"),
+    Slot("FF", "N m", 0.0, "nominal torque added to the PI"),
+    Slot("MASS", "kg", 400.0, "mass braked by the controlled wheels (pedal map)"),
+    Slot("ENGAGE", "m/s^2", 0.5, "requests up to this use the pedal map only"),
+    Slot("V_LOW", "m/s", 1.5, "below this measured speed the last torque is held"),
+    Slot("TORQUE_MAX", "N m", 2500.0, "actuator torque limit"),
+    Slot("RADIUS0", "m", 0.31, "rolling radius of wheel 0"),
+], enum="SPParam", tail="rolling radius of wheels 1..n-1 (m)")
+SPParam = SLIP_PI_PARAMS.index
 
-
-class SPParam(IntEnum):
-    """Slots of the packed parameter vector."""
-
-    TARGET = 0
-    KP = 1
-    KI = 2
-    FF = 3
-    MASS = 4
-    ENGAGE = 5
-    V_LOW = 6
-    TORQUE_MAX = 7
-    RADIUS0 = 8  #: rolling radius of wheel i at RADIUS0 + i
-
-
-N_SP_STATE = len(SPState)
-_I, _HELD, _LOW = int(SPState.INTEGRATOR), int(SPState.HELD), int(SPState.LOW)
-_TGT, _KP, _KI, _FF, _MASS, _ENG, _VLOW, _TMAX, _R0 = (int(s) for s in SPParam)
-_IDLE, _PEDAL, _SLIP, _LOWSPD = (float(m) for m in SlipPIMode)
+N_SP_STATE = SLIP_PI_STATE.size
 
 
 @register_jitable
@@ -146,41 +145,44 @@ def slip_pi_step(state: Any, params: Any, meas: Any, request: float, dt: float,
                  torque_out: Any, outputs_out: Any) -> None:
     """One sample of the slip PI with pedal cap, back-calculation and low-speed hold (module docstring)."""
     nw = torque_out.shape[0]
-    vx = meas[_VX]
+    vx = meas[MeasIndex.VX]
     if request <= 0.0:
         for w in range(nw):
-            state[N_SP_STATE * w + _I] = 0.0
-            state[N_SP_STATE * w + _HELD] = 0.0
-            state[N_SP_STATE * w + _LOW] = 0.0
+            st = state[N_SP_STATE * w:N_SP_STATE * (w + 1)]
+            st[SPState.INTEGRATOR] = 0.0
+            st[SPState.HELD] = 0.0
+            st[SPState.LOW] = 0.0
             torque_out[w] = 0.0
-        outputs_out[0] = _IDLE
+        outputs_out[0] = SlipPIMode.IDLE.value
         outputs_out[1] = 0.0
         return
+    ff = params[SPParam.FF]
+    kp = params[SPParam.KP]
     for w in range(nw):
-        b = N_SP_STATE * w
-        re = params[_R0 + w]
-        m_hi = min(request_torque(request, params[_MASS], re, nw), params[_TMAX])
-        slip = estimated_slip(vx, meas[_OM0 + w], re, params[_VLOW])
-        if state[b + _LOW] != 0.0 or vx < params[_VLOW]:
-            state[b + _LOW] = 1.0
-            m = min(state[b + _HELD], m_hi)
-            mode = _LOWSPD
+        st = state[N_SP_STATE * w:N_SP_STATE * (w + 1)]
+        re = params[SPParam.RADIUS0 + w]
+        m_hi = min(request_torque(request, params[SPParam.MASS], re, nw), params[SPParam.TORQUE_MAX])
+        slip = estimated_slip(vx, meas[MeasIndex.OMEGA0 + w], re, params[SPParam.V_LOW])
+        if st[SPState.LOW] != 0.0 or vx < params[SPParam.V_LOW]:
+            st[SPState.LOW] = 1.0
+            m = min(st[SPState.HELD], m_hi)
+            mode = SlipPIMode.LOW_SPEED.value
         else:
-            e = (params[_TGT] - slip) * vx
-            m_pi = params[_FF] + params[_KP] * e + state[b + _I]
-            if request <= params[_ENG] or m_pi >= m_hi:
+            e = (params[SPParam.TARGET] - slip) * vx
+            m_pi = ff + kp * e + st[SPState.INTEGRATOR]
+            if request <= params[SPParam.ENGAGE] or m_pi >= m_hi:
                 m = m_hi
-                state[b + _I] = m_hi - params[_FF] - params[_KP] * e
-                mode = _PEDAL
+                st[SPState.INTEGRATOR] = m_hi - ff - kp * e
+                mode = SlipPIMode.PEDAL.value
             elif m_pi <= 0.0:
                 m = 0.0
-                state[b + _I] = -params[_FF] - params[_KP] * e
-                mode = _SLIP
+                st[SPState.INTEGRATOR] = -ff - kp * e
+                mode = SlipPIMode.SLIP_CONTROL.value
             else:
                 m = m_pi
-                state[b + _I] += params[_KI] * e * dt
-                mode = _SLIP
-            state[b + _HELD] = m
+                st[SPState.INTEGRATOR] += params[SPParam.KI] * e * dt
+                mode = SlipPIMode.SLIP_CONTROL.value
+            st[SPState.HELD] = m
         torque_out[w] = m
         if w == 0:
             outputs_out[0] = mode
@@ -198,9 +200,10 @@ class SlipPIController(ArrayController):
 
     def pack_params(self) -> np.ndarray:
         p: SlipPIParams = self.params  # type: ignore[assignment]
-        head = [p.target_slip, p.kp, p.ki, p.feedforward_torque, p.mass, p.engage_decel, p.v_low,
-                self.env.torque_max]
-        return np.array(head + list(self.env.radius), dtype=float)
+        return SLIP_PI_PARAMS.pack(TARGET=p.target_slip, KP=p.kp, KI=p.ki, FF=p.feedforward_torque,
+                                   MASS=p.mass, ENGAGE=p.engage_decel, V_LOW=p.v_low,
+                                   TORQUE_MAX=self.env.torque_max, RADIUS0=self.env.radius[0],
+                                   tail=self.env.radius[1:])
 
     def initial_state(self) -> np.ndarray:
         return np.zeros(N_SP_STATE * self.env.n_wheels)
