@@ -1,4 +1,4 @@
-"""Flatness-based inverse, forward map and domain (SPEC §4.1), against independent truths.
+"""Flatness-based inverse, forward map and domain (thesis §4, docs/flatness.md) against independent truths.
 
 Truths used: central finite differences; brute-force grids of the z-dynamics and of the
 steady characteristic of :mod:`flatbrake.tyre.lugre`; and an independent scipy
@@ -185,7 +185,8 @@ def test_without_convection_the_supremum_is_static_friction() -> None:
 
 
 def test_set_b_peaks_match_spec_numbers() -> None:
-    # SPEC §2.5a: set B, kappa = 1/L: mu_peak about 1.12 @ 0.26 (10 m/s), 1.05 @ 0.22 (20), 1.00 @ 0.21 (30)
+    # docs/tyre-lugre.md "Reference parameter sets": set B, kappa = 1/L: mu_peak about
+    # 1.12 @ 0.26 (10 m/s), 1.05 @ 0.22 (20), 1.00 @ 0.21 (30)
     # (those include sigma2 vr; the controller model drops it, hence slightly lower values)
     for vx, mu, k in [(10.0, 1.12, 0.26), (20.0, 1.05, 0.22), (30.0, 1.00, 0.21)]:
         assert fl.max_decel(vx, NOMINAL) / G == pytest.approx(mu, abs=0.015)
@@ -204,8 +205,9 @@ def test_without_stribeck_drop_the_branch_ends_at_the_locked_wheel() -> None:
 
 
 def test_set_a_without_sigma2_has_a_flat_interior_peak() -> None:
-    # SPEC §2.5a: "set A has no interior peak" holds with sigma2 vr in the force; the
-    # controller's model drops sigma2 and keeps a flat peak well below lock.
+    # docs/tyre-lugre.md "Reference parameter sets": "set A has no interior peak" holds with
+    # sigma2 vr in the force; the controller's model drops sigma2 and keeps a flat peak well
+    # below lock.
     m = ControllerModelParams(tyre=LUGRE_SET_A)
     k_peak = fl.peak_slip_velocity(20.0, m) / 20.0
     assert 0.4 < k_peak < 0.7

@@ -1,4 +1,4 @@
-"""``flatness`` and ``flatness-ff-inner``: the complete thesis controller (issue 5)."""
+"""``flatness`` and ``flatness-ff-inner``: the complete thesis controller (thesis §6, docs/feedback.md)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import pytest
 from flatbrake.cli import main
 from flatbrake.constants import KMH, G
 from flatbrake.control.base import ControllerEnv, Measurement
-from flatbrake.control.flatness_fb import FlatnessController, FlatnessFFInnerController, FlatnessMode
+from flatbrake.control.flatness_fb import FlatnessController, FlatnessFFInnerController
+from flatbrake.control.flatness_law import FlatnessMode
 from flatbrake.control.registry import compiled_step, make_controller
 from flatbrake.errors import ParameterError
 from flatbrake.io.scenario import apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
@@ -169,7 +170,7 @@ def test_cli_default_is_flatness_and_writes_the_references(tmp_path: Path,
     "radius_factor=0.9", "radius_factor=1.1", "mass_factor=0.9", "normal_load_factor=1.1",
 ])
 def test_robust_to_10_percent_errors_in_radius_mass_and_normal_load(override: str) -> None:
-    # issue 5 acceptance: adhesion utilisation >= 0.93 and no lock above 15 km/h with the
+    # adhesion utilisation >= 0.93 and no lock above 15 km/h with the
     # model's re, m or Fn wrong by 10 % (before the free-rolling radius estimate and the
     # switch levels of docs/feedback.md §8: 0.697, 0.911, 0.921)
     sc = load_scenario("emergency-dry", overrides=[f"controller.params.model.{override}"])
@@ -181,10 +182,19 @@ def test_robust_to_10_percent_errors_in_radius_mass_and_normal_load(override: st
     assert m["distance_ratio"] < 1.07
 
 
-def test_feedback_header_starts_with_the_feed_forward_header() -> None:
-    """``fill_plan_header`` writes FFParamIndex slots into the feedback controller's header too."""
-    from flatbrake.control.flatness_fb import FBParamIndex
-    from flatbrake.control.flatness_ff import FFParamIndex
+def test_one_layout_for_the_family_feed_forward_is_the_loops_off() -> None:
+    """The parameter vector is the plan header extended by the loops; flatness-ff sets only the plan."""
+    from flatbrake.control.flatness_law import FLATNESS_PARAMS, LOOP_SLOTS, PLAN_SLOTS
 
-    shared = [m.name for m in FFParamIndex if m.name != "HEADER"]
-    assert [int(FBParamIndex[n]) for n in shared] == [int(FFParamIndex[n]) for n in shared]
+    assert FLATNESS_PARAMS.slots == PLAN_SLOTS + LOOP_SLOTS
+    ff = make_controller("flatness-ff", {}, ENV)
+    values = FLATNESS_PARAMS.unpack(ff.compiled().params)
+    assert all(values[s.name] == s.default for s in LOOP_SLOTS)
+    assert values["PLANNED_SPEED"] == 1.0 and values["TORQUE_MAX"] == ENV.torque_max
+    fb = FLATNESS_PARAMS.unpack(make_controller("flatness", {}, ENV).compiled().params)
+    assert fb["PLANNED_SPEED"] == 0.0 and fb["OUTER_KIND"] == 0.0 and fb["RE_EST"] == 1.0
+    # the three controllers share one compiled law and one kernel code
+    names = ("flatness", "flatness-ff-inner", "flatness-ff")
+    kinds = {make_controller(n, {}, ENV).compiled().kind for n in names}
+    assert kinds == {FlatnessController.kind}
+    assert "PLANNED_SPEED" in FLATNESS_PARAMS.describe(ff.compiled().params)

@@ -1,4 +1,4 @@
-"""``flatness-ff`` on the nominal plant (the plant is the controller's model): issue 4 acceptance."""
+"""``flatness-ff`` on the nominal plant (the plant is the controller's model, thesis §5)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pytest
 from flatbrake.constants import G
 from flatbrake.control.base import ControllerEnv
 from flatbrake.control.flatness_ff import FlatnessFFController, FlatnessFFParams
+from flatbrake.control.flatness_law import FLATNESS_STATE
 from flatbrake.control.model import ControllerModelParams
 from flatbrake.control.registry import make_controller
 from flatbrake.errors import ParameterError
@@ -75,12 +76,12 @@ def test_built_from_a_parameter_table_and_checked() -> None:
                                            "model": {"tyre": {"mu_c": 0.4, "mu_s": 0.8}}}, env)
     assert isinstance(ctrl, FlatnessFFController)
     assert ctrl.params.filter.order == 4 and ctrl.params.model.tyre.mu_s == 0.8
-    assert ctrl.compiled().state0.size == 3 * 5 + 3
+    assert ctrl.compiled().state0.size == FLATNESS_STATE.size + 3 * 5
     with pytest.raises(ParameterError, match="unknown key"):
         make_controller("flatness-ff", {"filtr": {}}, env)
     with pytest.raises(ParameterError, match=r"controller\.filter\.order"):
         make_controller("flatness-ff", {"filter": {"order": 2}}, env)
-    with pytest.raises(ParameterError, match="one wheel"):
+    with pytest.raises(ParameterError, match=r"one wheel .* plant has 2 braked wheels \(f, r\)"):
         FlatnessFFController(FlatnessFFParams(),
                              ControllerEnv(2, ("f", "r"), 1e-3, 2500.0, 1e9, (0.31, 0.31)))
 

@@ -1,4 +1,4 @@
-"""Request limiter, torque constraints, final phase of a stop and release (SPEC §4.3).
+"""Request limiter, torque constraints, final phase of a stop and release (thesis §5.2-§5.5).
 
 The plant in the closed-loop tests is an independent scipy integration of the ideal
 rigid-wheel quarter car (``Fb = Fn s0 z``); the controller chain (limiter, filter, inverse,
@@ -31,14 +31,14 @@ from flatbrake.control.limiter import (
     stop_weight_core,
 )
 from flatbrake.control.model import ControllerModelParams
-from flatbrake.control.trajectory import (
+from flatbrake.control.shaping import (
     ShapingFilter,
     ShapingFilterParams,
     filter_output_core,
     filter_step_core,
     peak_impulse_factor,
-    shape_request,
 )
+from flatbrake.control.trajectory import shape_request
 from flatbrake.errors import ParameterError
 from flatbrake.tyre.surfaces import surface_params
 

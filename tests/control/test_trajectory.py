@@ -1,4 +1,4 @@
-"""Shaping filters and polynomial planning against closed forms (SPEC §4.2)."""
+"""Shaping filters and polynomial planning against closed forms (thesis §5.1, ``docs/trajectory.md``)."""
 
 from __future__ import annotations
 

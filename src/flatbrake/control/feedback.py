@@ -1,4 +1,4 @@
-r"""Feedback loops of the thesis controller (SPEC §4.4, thesis chapter 6): parameters and compiled cores.
+r"""Feedback loops of the thesis controller (thesis §6, ``docs/feedback.md``): parameters, compiled cores.
 
 * **Inner loop** (§6.2, the ABS function): the measured wheel speed tracks
   :math:`\Omega_{ref} = (v_{x,meas} - v_{r,ref})/r_e`, with :math:`v_{r,ref}` from the

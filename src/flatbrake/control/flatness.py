@@ -1,4 +1,4 @@
-r"""Flatness-based inverse of the quarter car with the lumped LuGre tyre (SPEC §4.1-§4.2).
+r"""Flatness-based inverse of the quarter car with the lumped LuGre tyre (thesis §4, ``docs/flatness.md``).
 
 Flat output ``vx``; flat state ``(vx, a, j)`` with ``a = dvx/dt``, ``j = d2vx/dt2``; flat
 input ``u = d3vx/dt3``. With the z-dynamics

@@ -1,4 +1,4 @@
-"""The controller's quarter car as a python-control ``FlatSystem`` (SPEC §8, STYLE principle 6).
+"""The controller's quarter car as a python-control ``FlatSystem`` (``docs/flatness.md``).
 
 States ``(vx, Omega, z)`` (m/s, rad/s, m), input ``Mb`` (N m), flat output ``vx`` with the
 flag ``[vx, a, j, u]`` (4 entries: the state dimension plus one). ``forward`` and

@@ -1,4 +1,4 @@
-r"""Constraints of the flatness-based controller (SPEC §4.3, thesis §5.2-§5.5).
+r"""Constraints of the flatness-based controller (thesis §5.2-§5.5, ``docs/flatness.md``).
 
 * **Request limiter** (§5.3), applied to the raw pedal request *before* the shaping
   filter, so that the filtered ``(a, j, u)`` stay smooth:
@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from flatbrake.control.flatness import decel_max_core, jerk_max_core
 from flatbrake.control.model import ControllerModelParams, ModelIndex
-from flatbrake.control.trajectory import ShapingFilterParams, peak_impulse_factor
+from flatbrake.control.shaping import ShapingFilterParams, peak_impulse_factor
 from flatbrake.errors import ParameterError
 from flatbrake.params import Params, choice, param
 

@@ -1,7 +1,8 @@
-"""The controller's own model of the quarter car (SPEC §4.1): parameters and packed form.
+"""The controller's own model of the quarter car (thesis §4): parameters and packed form.
 
-The flatness-based inverse is built on the rigid-wheel quarter car (SPEC §3.1, no
-resistance terms) with the lumped LuGre tyre whose force depends on the deformation only:
+The flatness-based inverse (``docs/flatness.md``) is built on the rigid-wheel quarter car
+(thesis §2.6, ``docs/plants.md``; no resistance terms) with the lumped LuGre tyre whose
+force depends on the deformation only:
 
 .. math::
     m \\dot v_x = -F_b,\\qquad J \\dot\\Omega = r_e F_b - M_b,\\qquad
@@ -11,12 +12,13 @@ with :math:`v_r = v_x - r_e\\Omega` and
 :math:`f(v_x, v_r, z) = v_r - \\sigma_0 |v_r| z / g(v_r) - \\kappa |v_x - v_r| z`.
 The damping :math:`\\sigma_1` and the viscous term :math:`\\sigma_2` of the tyre parameters
 are *not* used by this model (they would raise the relative degree's structure of the
-inverse; SPEC §4.1). Both stiffness variants reduce to one effective normalised
+inverse; ``docs/flatness.md``). Both stiffness variants reduce to one effective normalised
 stiffness :math:`s_0 = \\sigma_0` or :math:`s_0 = c_{x0}/F_n` (:meth:`LuGreParams.effective`).
 
 Compiled code does not take Python objects, so :meth:`ControllerModelParams.packed`
-returns the model as a float64 array indexed by :class:`ModelIndex`, with the constants
-of the Stribeck law that the domain computations need (computed once, here). The scalar
+returns the model as a float64 array (layout :data:`CONTROLLER_MODEL`, indices
+:class:`ModelIndex`), with the constants of the Stribeck law that the domain computations
+need (computed once, here). The scalar
 functions of the Stribeck law used by :mod:`flatbrake.control.flatness` live here too.
 
 Stribeck law in the variable :math:`w = (|v_r|/v_s)^\\alpha` (smooth in ``w`` even for
@@ -38,7 +40,6 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from enum import IntEnum
 
 import numba
 import numpy as np
@@ -46,11 +47,13 @@ from scipy.optimize import brentq
 
 from flatbrake.constants import G
 from flatbrake.errors import ParameterError
+from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, choice, param
 from flatbrake.tyre.lugre import LUGRE_SET_B, LuGreParams
 from flatbrake.vehicle.params import QuarterCarParams
 
 __all__ = [
+    "CONTROLLER_MODEL",
     "FACTOR_NAMES",
     "MODEL_SOURCES",
     "ControllerModelParams",
@@ -63,25 +66,27 @@ __all__ = [
 ]
 
 
-class ModelIndex(IntEnum):
-    """Positions in the packed model array (:meth:`ControllerModelParams.packed`)."""
-
-    MASS = 0  #: m, kg
-    INERTIA = 1  #: J, kg m^2
-    RADIUS = 2  #: re, m
-    NORMAL_LOAD = 3  #: Fn, N
-    S0 = 4  #: effective normalised stiffness, 1/m
-    KAPPA = 5  #: convection coefficient, 1/m
-    MU_C = 6
-    MU_S = 7
-    V_S = 8  #: Stribeck velocity, m/s
-    ALPHA = 9
-    K_ACC = 10  #: Fn s0 / m, 1/s^2: a = -K_ACC z
-    W_H = 11  #: w at the maximum of H(w)
-    H_MAX = 12  #: max_w H(w)
-    W_P = 13  #: w at the maximum of P(w)
-    P_MAX = 14  #: max_w P(w), m/s
-    SIZE = 15
+#: The packed (effective) controller model (:meth:`ControllerModelParams.packed`): the
+#: parameters and the constants of the Stribeck law that the domain computations need.
+CONTROLLER_MODEL = Layout("controller model", [
+    Slot("MASS", "kg", 400.0, "corner mass m"),
+    Slot("INERTIA", "kg m^2", 1.0, "wheel spin inertia J"),
+    Slot("RADIUS", "m", 0.31, "rolling radius re"),
+    Slot("NORMAL_LOAD", "N", 0.0, "normal tyre load Fn"),
+    Slot("S0", "1/m", 0.0, "effective normalised stiffness sigma0 or c_x0/Fn"),
+    Slot("KAPPA", "1/m", 0.0, "convection coefficient"),
+    Slot("MU_C", "-", 0.0, "Coulomb friction"),
+    Slot("MU_S", "-", 0.0, "static friction"),
+    Slot("V_S", "m/s", 0.0, "Stribeck velocity"),
+    Slot("ALPHA", "-", 1.0, "Stribeck exponent"),
+    Slot("K_ACC", "1/s^2", 0.0, "Fn s0 / m: a = -K_ACC z"),
+    Slot("W_H", "-", 0.0, "w at the maximum of H(w)"),
+    Slot("H_MAX", "-", 0.0, "max_w H(w)"),
+    Slot("W_P", "-", 0.0, "w at the maximum of P(w)"),
+    Slot("P_MAX", "m/s", 0.0, "max_w P(w)"),
+], enum="ModelIndex")
+#: Index constants of :data:`CONTROLLER_MODEL` (``mp[ModelIndex.S0]`` in compiled code).
+ModelIndex = CONTROLLER_MODEL.index
 
 
 #: Where the controller model's m, J, re, Fn and tyre come from.
@@ -98,7 +103,7 @@ def _factor(doc: str) -> float:
 
 @dataclass(frozen=True)
 class ControllerModelParams(Params):
-    """Parameters of the model the flatness-based controller assumes (SPEC §4.1).
+    """Parameters of the model the flatness-based controller assumes (thesis §4).
 
     These are the controller's beliefs, deliberately separate from the plant's: the
     sensitivity study of the thesis (§7) varies them (mu, m, Fn, sigma0, kappa, J, re) one
@@ -222,22 +227,10 @@ def _pack(model: ControllerModelParams) -> np.ndarray:
     t = model.tyre
     w_h, h_max = _h_peak(t.mu_c, t.mu_s, t.alpha)
     w_p, p_max = _p_peak(t.mu_c, t.mu_s, t.v_s, t.alpha)
-    mp = np.empty(int(ModelIndex.SIZE))
-    mp[ModelIndex.MASS] = model.mass
-    mp[ModelIndex.INERTIA] = model.inertia
-    mp[ModelIndex.RADIUS] = model.radius
-    mp[ModelIndex.NORMAL_LOAD] = model.normal_load
-    mp[ModelIndex.S0] = model.s0
-    mp[ModelIndex.KAPPA] = t.kappa
-    mp[ModelIndex.MU_C] = t.mu_c
-    mp[ModelIndex.MU_S] = t.mu_s
-    mp[ModelIndex.V_S] = t.v_s
-    mp[ModelIndex.ALPHA] = t.alpha
-    mp[ModelIndex.K_ACC] = model.k_acc
-    mp[ModelIndex.W_H] = w_h
-    mp[ModelIndex.H_MAX] = h_max
-    mp[ModelIndex.W_P] = w_p
-    mp[ModelIndex.P_MAX] = p_max
+    mp = CONTROLLER_MODEL.pack(
+        MASS=model.mass, INERTIA=model.inertia, RADIUS=model.radius, NORMAL_LOAD=model.normal_load,
+        S0=model.s0, KAPPA=t.kappa, MU_C=t.mu_c, MU_S=t.mu_s, V_S=t.v_s, ALPHA=t.alpha, K_ACC=model.k_acc,
+        W_H=w_h, H_MAX=h_max, W_P=w_p, P_MAX=p_max)
     mp.flags.writeable = False
     return mp
 
