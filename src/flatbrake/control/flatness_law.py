@@ -245,14 +245,14 @@ _X_AT = FLATNESS_STATE.size
 # -- stages ------------------------------------------------------------------------------------
 
 
-@register_jitable
+@register_jitable(inline="always")
 def state_views(state: Any, m: int) -> tuple[Any, Any, Any, Any]:
     """Views of the state: the :data:`FLATNESS_STATE` scalars, the filter state ``x``, mid-sample, scratch."""
     return (state[:_X_AT], state[_X_AT:_X_AT + m], state[_X_AT + m:_X_AT + 2 * m],
             state[_X_AT + 2 * m:_X_AT + 3 * m])
 
 
-@register_jitable
+@register_jitable(inline="always")
 def sanitise_stage(s: Any, x: Any, meas: Any, re: float,
                    outer_on: bool) -> tuple[float, float, float, bool, bool, bool]:
     """Measured ``(vx, omega, ax)`` with the last finite value for NaN/inf (``vx >= 0``), and their validity.
@@ -287,7 +287,7 @@ def sanitise_stage(s: Any, x: Any, meas: Any, re: float,
     return vx, om, ax, ok_v, ok_om, ok_ax
 
 
-@register_jitable
+@register_jitable(inline="always")
 def radius_stage(s: Any, params: Any, request: float, vx: float, om: float, ok: bool, re: float,
                  dt: float) -> float:
     """The rolling radius of the kinematic conversions (``Omega <-> vx - vr``), m.
@@ -306,7 +306,7 @@ def radius_stage(s: Any, params: Any, request: float, vx: float, om: float, ok: 
     return s[FlatnessState.RE_HAT]
 
 
-@register_jitable
+@register_jitable(inline="always")
 def limiter_stage(params: Any, mp: Any, request: float, vx: float, d_filt: float) -> float:
     """The request after the limiter at the measured speed (m/s^2); ``d_filt`` the filter's deceleration."""
     return apply_limiter_core(request, vx, d_filt, mp, int(params[FlatnessParam.LIM_KIND]),
@@ -314,16 +314,17 @@ def limiter_stage(params: Any, mp: Any, request: float, vx: float, d_filt: float
                               params[FlatnessParam.GAIN], params[FlatnessParam.V_JERK_OFF])
 
 
-@register_jitable
+@register_jitable(inline="always")
 def filter_mid_stage(adm: Any, bdm: Any, c: Any, x: Any, xm: Any, work: Any,
                      r: float) -> tuple[float, float, float, float]:
     """The planned flag ``(v, a, j, u)`` at mid-sample: the filter half a sample on from ``x`` (in ``xm``)."""
-    xm[:] = x
+    for i in range(x.size):
+        xm[i] = x[i]
     filter_step_core(adm, bdm, xm, r, work)
     return filter_output_core(c, xm)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def outer_stage(s: Any, params: Any, dt: float, outer_kind: int, beta: float, ax: float, ok_v: bool,
                 ok_ax: bool, v_err: float, a_k: float, dj: float) -> float:
     """``delta u`` of the outer loop (m/s^4): ``beta du_fb + (1 - beta) du_decay``.
@@ -350,7 +351,7 @@ def outer_stage(s: Any, params: Any, dt: float, outer_kind: int, beta: float, ax
     return beta * du_fb + (1.0 - beta) * du_off
 
 
-@register_jitable
+@register_jitable(inline="always")
 def command_stage(a_mid: float, j_mid: float, u_mid: float, da: float, dj: float, du: float, dt: float,
                   a_lim: float, a_hi: float) -> tuple[float, float, float, int]:
     """The commanded flag ``(a_c, j_c, u_c)`` at mid-sample, ``a_c`` kept in ``[a_lim, a_hi]``.
@@ -370,7 +371,7 @@ def command_stage(a_mid: float, j_mid: float, u_mid: float, da: float, dj: float
     return a_c, j_c, u_c, saturated
 
 
-@register_jitable
+@register_jitable(inline="always")
 def inverse_stage(s: Any, mp: Any, v: float, a: float, j: float, u: float,
                   dt: float) -> tuple[float, float, float, int]:
     """The inverse at mid-sample: ``(vr, vr(t_k), Mb_ff, DomainFlag)``; NaN torque outside the domain."""
@@ -381,7 +382,7 @@ def inverse_stage(s: Any, mp: Any, v: float, a: float, j: float, u: float,
     return vr, vr, mb_ff, flag
 
 
-@register_jitable
+@register_jitable(inline="always")
 def inner_stage(s: Any, params: Any, inner_kind: int, vx: float, om: float, ok: bool, vr_k: float,
                 re_k: float) -> tuple[float, float, float]:
     """The inner wheel-speed loop: ``(error, Omega_ref, torque)``; error and torque 0 when off."""
@@ -397,7 +398,7 @@ def inner_stage(s: Any, params: Any, inner_kind: int, vx: float, om: float, ok: 
     return e, omega_ref, fb
 
 
-@register_jitable
+@register_jitable(inline="always")
 def final_phase_stage(mb_ff: float, fb: float, d_c: float, v: float, w: float, mp: Any, v_lo: float,
                       v_hi: float) -> float:
     """The torque asked for (N m): the inverse's plus the inner loop's, blended into the quasi-static one.
@@ -412,7 +413,7 @@ def final_phase_stage(mb_ff: float, fb: float, d_c: float, v: float, w: float, m
     return quasi_static_torque_core(d_c, mp) + fb
 
 
-@register_jitable
+@register_jitable(inline="always")
 def constraints_stage(s: Any, params: Any, inner_kind: int, mb_total: float, e: float, w: float,
                       dt: float) -> tuple[float, int]:
     """Torque limits and the inner loop's conditional integration: ``(Mb, TorqueFlag bits)``."""
@@ -426,7 +427,7 @@ def constraints_stage(s: Any, params: Any, inner_kind: int, mb_total: float, e: 
     return mb, tflag
 
 
-@register_jitable
+@register_jitable(inline="always")
 def peak_ratio_stage(s: Any, params: Any, mp: Any, dt: float, vx: float, om: float, ok: bool,
                      re_k: float) -> float:
     """The measured slip velocity, low-passed, through the model's steady characteristic (-)."""
@@ -437,7 +438,7 @@ def peak_ratio_stage(s: Any, params: Any, mp: Any, dt: float, vx: float, om: flo
     return peak_ratio_core(vx, s[FlatnessState.VR_F], mp)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def switch_stage(s: Any, params: Any, mp: Any, x: Any, dt: float, vx: float, ok: bool, ratio: float,
                  beta: float, v_err: float, a_k: float, saturated: int, mode: int) -> int:
     """The outer loop's switch and blend factor; returns the mode (``OUTER_OFF``, ``SWITCHING``)."""
@@ -468,7 +469,7 @@ def switch_stage(s: Any, params: Any, mp: Any, x: Any, dt: float, vx: float, ok:
     return mode
 
 
-@register_jitable
+@register_jitable(inline="always")
 def outputs_stage(out: Any, mode: int, v_k: float, a_k: float, vr: float, tflag: int, beta: float,
                   d_c: float, omega_ref: float, mb_ff: float, ratio: float) -> None:
     """Write the outputs at ``t_k`` (as many of :data:`FLATNESS_OUTPUTS` as ``out`` holds)."""
@@ -485,7 +486,7 @@ def outputs_stage(out: Any, mode: int, v_k: float, a_k: float, vr: float, tflag:
         out[FlatnessOutput.PEAK_RATIO] = ratio
 
 
-@register_jitable
+@register_jitable(inline="always")
 def advance_stage(s: Any, ad: Any, bd: Any, c: Any, x: Any, work: Any, r: float, outer_on: bool, da: float,
                   dj: float, du: float, dt: float, a_lim: float, limited: bool, idle: bool) -> None:
     """The filter one exact sample on, the correction chain (kept inside the limits), the idle reset."""

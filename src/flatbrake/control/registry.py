@@ -1,9 +1,13 @@
 """Controller registry: names -> classes, and the compiled dispatch on ``kind``.
 
-Adding a controller ``foo`` in ``control/foo.py``: import it here and add
-``"foo": FooController`` to :data:`CONTROLLERS`. If it is an
-:class:`~flatbrake.control.base.ArrayController` its ``step_fn`` is the compiled step
-(found through :data:`COMPILED_STEPS`); kernel codes must be unique (checked on import).
+Adding a controller ``foo``: write ``control/foo.py`` with the class, then either import it
+here and add ``"foo": FooController`` to :data:`CONTROLLERS` (shipped with flatbrake), or
+call :func:`register_controller` (from anywhere, at run time). If it is an
+:class:`~flatbrake.control.base.ArrayController` its ``step_fn`` is the compiled step,
+found by the simulator's kernel through :data:`COMPILED_STEPS` (:func:`step_by_tag`);
+kernel codes must be unique (checked on import and by :func:`register_controller`).
+Kernels with a controller registered at run time are never written to the on-disk cache
+(:func:`is_builtin_kind`).
 """
 
 from __future__ import annotations

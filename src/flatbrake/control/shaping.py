@@ -71,7 +71,7 @@ def peak_impulse_factor(order: int) -> float:
 # -- compiled steps ---------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def filter_step_core(ad: np.ndarray, bd: np.ndarray, x: np.ndarray, r: float, work: np.ndarray) -> None:
     """One exact sample ``x <- Ad x + Bd r`` in place (``work``: scratch of ``x.size``)."""
     n = x.size
@@ -84,7 +84,7 @@ def filter_step_core(ad: np.ndarray, bd: np.ndarray, x: np.ndarray, r: float, wo
         x[i] = work[i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def filter_output_core(c: np.ndarray, x: np.ndarray) -> tuple[float, float, float, float]:
     """Flat flag ``(vx, a, j, u)`` of the filter state ``x = [x_1..x_n, v]``."""
     n = x.size
@@ -111,7 +111,7 @@ ShapingFilterIndex = SHAPING_FILTER.index
 _MATRICES_AT = SHAPING_FILTER.size  # compiled code cannot read the Layout object
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def unpack_filter(params: Any, o: int) -> Any:
     """``(m, ad, bd, ad_mid, bd_mid, c)``: the state length and views of a :data:`SHAPING_FILTER` block.
 
