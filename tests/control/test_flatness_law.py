@@ -97,7 +97,7 @@ def test_outer_stage_decays_the_jerk_correction_while_off() -> None:
     du = fl.outer_stage(s, p, 1e-3, 0, 0.0, -8.0, True, True, 0.1, -8.0, 0.5)
     assert du == pytest.approx(-2.0 * p[FlatnessParam.POLE] * 0.5)
     du_on = fl.outer_stage(_state(), p, 1e-3, 0, 1.0, -8.0, True, True, 0.1, -8.0, 0.0)
-    assert du_on > 0.0  # planned speed above the measured one: more deceleration wanted... via the gains
+    assert du_on > 0.0  # planned speed above the measured one (speed error 0.1 m/s): du > 0
 
 
 def test_command_stage_keeps_the_commanded_deceleration_inside_the_limits() -> None:
