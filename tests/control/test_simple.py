@@ -76,3 +76,26 @@ def test_controller_checks_its_params_and_env():
         ControllerEnv(n_wheels=2, wheel_names=("a",), dt=1e-3, torque_max=1.0, rate_max=1.0,
                       radius=(0.3, 0.3))
     assert isinstance(cls(ConstantParams(), ENV).params, ConstantParams)
+
+
+@pytest.mark.parametrize("name", ["five-phase-abs", "slip-pi", "bang-bang", "constant", "full"])
+def test_packed_vectors_follow_their_declared_layouts(name: str) -> None:
+    from flatbrake.control import bang_bang, five_phase, simple, slip_pi
+
+    params, outputs, per_wheel = {
+        "five-phase-abs": (five_phase.FIVE_PHASE_PARAMS, five_phase.FIVE_PHASE_OUTPUTS, True),
+        "slip-pi": (slip_pi.SLIP_PI_PARAMS, slip_pi.SLIP_PI_OUTPUTS, True),
+        "bang-bang": (bang_bang.BANG_BANG_PARAMS, bang_bang.BANG_BANG_OUTPUTS, True),
+        "constant": (simple.CONSTANT_PARAMS, None, False),
+        "full": (simple.FULL_PARAMS, None, False),
+    }[name]
+    c = make_controller(name, {}, ENV)
+    p = c.compiled().params
+    assert p.size == params.size + (ENV.n_wheels - 1 if per_wheel else 0)
+    values = params.unpack(p)
+    if "TORQUE_MAX" in params:
+        assert values["TORQUE_MAX"] == ENV.torque_max
+    if per_wheel:
+        assert values["RADIUS0"] == ENV.radius[0] and p[-1] == ENV.radius[1]
+        assert "(tail)" in params.describe(p)
+        assert c.output_names == tuple(n.lower() for n in outputs.names)

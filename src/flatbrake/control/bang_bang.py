@@ -47,8 +47,17 @@ from flatbrake.control.slip_pi import estimated_slip, request_torque
 from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
-__all__ = ["BANG_BANG_PARAMS", "BANG_BANG_STATE", "BBParam", "BBState", "BangBangController",
-           "BangBangParams", "bang_bang_step"]
+__all__ = [
+    "BANG_BANG_OUTPUTS",
+    "BANG_BANG_PARAMS",
+    "BANG_BANG_STATE",
+    "BBOutput",
+    "BBParam",
+    "BBState",
+    "BangBangController",
+    "BangBangParams",
+    "bang_bang_step",
+]
 
 
 @dataclass(frozen=True)
@@ -104,6 +113,14 @@ BANG_BANG_PARAMS = Layout("bang-bang parameters", [
 ], enum="BBParam", tail="rolling radius of wheels 1..n-1 (m)")
 BBParam = BANG_BANG_PARAMS.index
 
+#: Recorded outputs (wheel 0).
+BANG_BANG_OUTPUTS = Layout("bang-bang outputs", [
+    Slot("MODE", "-", 0.0, "0 idle, 1 pressure rising, 2 falling (wheel 0)"),
+    Slot("PRESSURE", "-", 0.0, "pressure of wheel 0 at the sample"),
+    Slot("SLIP_EST", "-", 0.0, "estimated slip of wheel 0"),
+], enum="BBOutput")
+BBOutput = BANG_BANG_OUTPUTS.index
+
 N_BB_STATE = BANG_BANG_STATE.size
 
 
@@ -118,9 +135,9 @@ def bang_bang_step(state: Any, params: Any, meas: Any, request: float, dt: float
             st[BBState.LAG] = 0.0
             st[BBState.PRESSURE] = 0.0
             torque_out[w] = 0.0
-        outputs_out[0] = 0.0
-        outputs_out[1] = 0.0
-        outputs_out[2] = 0.0
+        outputs_out[BBOutput.MODE] = 0.0
+        outputs_out[BBOutput.PRESSURE] = 0.0
+        outputs_out[BBOutput.SLIP_EST] = 0.0
         return
     kf, k_r, tau = params[BBParam.KF], params[BBParam.RATE], params[BBParam.TAU]
     a = math.exp(-dt / tau)
@@ -140,9 +157,9 @@ def bang_bang_step(state: Any, params: Any, meas: Any, request: float, dt: float
         st[BBState.PRESSURE] = min(max(p_next, 0.0), p_hi)
         st[BBState.LAG] = yu + (y - yu) * a
         if w == 0:
-            outputs_out[0] = 1.0 if u >= 0.0 else 2.0
-            outputs_out[1] = p
-            outputs_out[2] = slip
+            outputs_out[BBOutput.MODE] = 1.0 if u >= 0.0 else 2.0
+            outputs_out[BBOutput.PRESSURE] = p
+            outputs_out[BBOutput.SLIP_EST] = slip
 
 
 class BangBangController(ArrayController):
@@ -150,7 +167,7 @@ class BangBangController(ArrayController):
 
     name = "bang-bang"
     Params = BangBangParams
-    output_names = ("mode", "pressure", "slip_est")
+    output_names = tuple(n.lower() for n in BANG_BANG_OUTPUTS.names)
     kind = 22
     step_fn = staticmethod(bang_bang_step)
 

@@ -57,8 +57,18 @@ from flatbrake.control.slip_pi import request_torque
 from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
-__all__ = ["FIVE_PHASE_PARAMS", "FIVE_PHASE_STATE", "FiveParam", "FivePhaseController", "FivePhaseParams",
-           "FiveState", "Phase", "five_phase_step"]
+__all__ = [
+    "FIVE_PHASE_OUTPUTS",
+    "FIVE_PHASE_PARAMS",
+    "FIVE_PHASE_STATE",
+    "FiveOutput",
+    "FiveParam",
+    "FivePhaseController",
+    "FivePhaseParams",
+    "FiveState",
+    "Phase",
+    "five_phase_step",
+]
 
 
 @dataclass(frozen=True)
@@ -149,6 +159,13 @@ FIVE_PHASE_PARAMS = Layout("five-phase-abs parameters", [
 ], enum="FiveParam", tail="rolling radius of wheels 1..n-1 (m)")
 FiveParam = FIVE_PHASE_PARAMS.index
 
+#: Recorded outputs (wheel 0).
+FIVE_PHASE_OUTPUTS = Layout("five-phase-abs outputs", [
+    Slot("MODE", "-", 0.0, "phase of wheel 0 (Phase)"),
+    Slot("X2", "m/s^2", 0.0, "x2 estimate of wheel 0"),
+], enum="FiveOutput")
+FiveOutput = FIVE_PHASE_OUTPUTS.index
+
 N_FIVE_STATE = FIVE_PHASE_STATE.size
 
 
@@ -227,8 +244,8 @@ def five_phase_step(state: Any, params: Any, meas: Any, request: float, dt: floa
             st[FiveState.TORQUE] = min(max(st[FiveState.TORQUE] + rate * dt, 0.0), m_hi)
         torque_out[w] = st[FiveState.TORQUE]
         if w == 0:
-            outputs_out[0] = st[FiveState.PHASE]
-            outputs_out[1] = x2
+            outputs_out[FiveOutput.MODE] = st[FiveState.PHASE]
+            outputs_out[FiveOutput.X2] = x2
 
 
 class FivePhaseController(ArrayController):
@@ -236,7 +253,7 @@ class FivePhaseController(ArrayController):
 
     name = "five-phase-abs"
     Params = FivePhaseParams
-    output_names = ("mode", "x2")
+    output_names = tuple(n.lower() for n in FIVE_PHASE_OUTPUTS.names)
     kind = 20
     step_fn = staticmethod(five_phase_step)
 

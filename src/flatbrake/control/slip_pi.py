@@ -48,8 +48,10 @@ from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
 
 __all__ = [
+    "SLIP_PI_OUTPUTS",
     "SLIP_PI_PARAMS",
     "SLIP_PI_STATE",
+    "SPOutput",
     "SPParam",
     "SPState",
     "SlipPIController",
@@ -137,6 +139,13 @@ SLIP_PI_PARAMS = Layout("slip-pi parameters", [
 ], enum="SPParam", tail="rolling radius of wheels 1..n-1 (m)")
 SPParam = SLIP_PI_PARAMS.index
 
+#: Recorded outputs (wheel 0).
+SLIP_PI_OUTPUTS = Layout("slip-pi outputs", [
+    Slot("MODE", "-", 0.0, "SlipPIMode of wheel 0"),
+    Slot("SLIP_EST", "-", 0.0, "estimated slip of wheel 0"),
+], enum="SPOutput")
+SPOutput = SLIP_PI_OUTPUTS.index
+
 N_SP_STATE = SLIP_PI_STATE.size
 
 
@@ -153,8 +162,8 @@ def slip_pi_step(state: Any, params: Any, meas: Any, request: float, dt: float,
             st[SPState.HELD] = 0.0
             st[SPState.LOW] = 0.0
             torque_out[w] = 0.0
-        outputs_out[0] = SlipPIMode.IDLE.value
-        outputs_out[1] = 0.0
+        outputs_out[SPOutput.MODE] = SlipPIMode.IDLE.value
+        outputs_out[SPOutput.SLIP_EST] = 0.0
         return
     ff = params[SPParam.FF]
     kp = params[SPParam.KP]
@@ -185,8 +194,8 @@ def slip_pi_step(state: Any, params: Any, meas: Any, request: float, dt: float,
             st[SPState.HELD] = m
         torque_out[w] = m
         if w == 0:
-            outputs_out[0] = mode
-            outputs_out[1] = slip
+            outputs_out[SPOutput.MODE] = mode
+            outputs_out[SPOutput.SLIP_EST] = slip
 
 
 class SlipPIController(ArrayController):
@@ -194,7 +203,7 @@ class SlipPIController(ArrayController):
 
     name = "slip-pi"
     Params = SlipPIParams
-    output_names = ("mode", "slip_est")
+    output_names = tuple(n.lower() for n in SLIP_PI_OUTPUTS.names)
     kind = 21
     step_fn = staticmethod(slip_pi_step)
 
