@@ -163,3 +163,15 @@ def test_rolling_radius_estimate_is_vx_over_omega_of_a_free_wheel_and_held_while
     assert rolling_radius_core(0.3, re_model, vx, 0.0, True, True, 2.0, dt, tau) == 0.3
     clamped = rolling_radius_core(0.3, re_model, vx, vx / 10.0, True, True, 2.0, dt, tau)
     assert clamped == pytest.approx(1.3 * re_model)
+
+
+def test_one_peak_search_gives_the_peak_ratio_of_the_separate_cores() -> None:
+    from flatbrake.control.feedback import peak_ratio_at_core, peak_ratio_core
+    from flatbrake.control.flatness import decel_max_core, peak_core, peak_slip_velocity_core
+
+    mp = ControllerModelParams().packed()
+    for vx in (-1.0, 0.0, 0.5, 5.0, 20.0, 40.0):
+        a_max, vr_peak = peak_core(vx, mp)
+        assert a_max == decel_max_core(vx, mp) and vr_peak == peak_slip_velocity_core(vx, mp)
+        for vr in (-0.1, 0.0, 0.3, 1.0, 3.0):
+            assert peak_ratio_at_core(vx, vr, mp, a_max, vr_peak) == peak_ratio_core(vx, vr, mp)

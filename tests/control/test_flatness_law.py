@@ -154,10 +154,11 @@ def test_switch_stage_turns_the_outer_loop_off_near_the_peak() -> None:
     s[S.ON], s[S.BETA], s[S.A_LP] = 1.0, 1.0, -6.0
     x = np.array([9.0, 9.0, 9.0, 20.0])
     tracking = FlatnessMode.TRACKING.value
-    mode = fl.switch_stage(s, p, MP, x, 1e-3, 20.0, True, 0.99, 1.0, 0.0, -9.0, 0, tracking)
+    a_max = decel_max_core(20.0, MP)
+    mode = fl.switch_stage(s, p, x, 1e-3, 20.0, True, 0.99, a_max, 1.0, 0.0, -9.0, 0, tracking)
     assert s[S.ON] == 0.0 and s[S.BETA] < 1.0 and mode == FlatnessMode.SWITCHING
     s[S.BETA] = 0.0
-    mode = fl.switch_stage(s, p, MP, x, 1e-3, 19.0, True, 0.99, 0.0, 0.0, -9.0, 0, tracking)
+    mode = fl.switch_stage(s, p, x, 1e-3, 19.0, True, 0.99, a_max, 0.0, 0.0, -9.0, 0, tracking)
     assert mode == FlatnessMode.OUTER_OFF and x[-1] == 19.0  # off: the plan follows the measured speed
 
 

@@ -131,9 +131,9 @@ def bang_bang_step(state: Any, params: Any, meas: Any, request: float, dt: float
     nw = torque_out.shape[0]
     if request <= 0.0:
         for w in range(nw):
-            st = state[N_BB_STATE * w:N_BB_STATE * (w + 1)]
-            st[BBState.LAG] = 0.0
-            st[BBState.PRESSURE] = 0.0
+            b = N_BB_STATE * w
+            state[b + BBState.LAG] = 0.0
+            state[b + BBState.PRESSURE] = 0.0
             torque_out[w] = 0.0
         outputs_out[BBOutput.MODE] = 0.0
         outputs_out[BBOutput.PRESSURE] = 0.0
@@ -142,20 +142,20 @@ def bang_bang_step(state: Any, params: Any, meas: Any, request: float, dt: float
     kf, k_r, tau = params[BBParam.KF], params[BBParam.RATE], params[BBParam.TAU]
     a = math.exp(-dt / tau)
     for w in range(nw):
-        st = state[N_BB_STATE * w:N_BB_STATE * (w + 1)]
+        b = N_BB_STATE * w
         re = params[BBParam.RADIUS0 + w]
         p_hi = params[BBParam.P_MAX]
         if params[BBParam.FOLLOW] != 0.0:
             p_hi = min(p_hi, request_torque(request, params[BBParam.MASS], re, nw) / kf)
-        y = st[BBState.LAG]
-        p = min(st[BBState.PRESSURE], p_hi)
+        y = state[b + BBState.LAG]
+        p = min(state[b + BBState.PRESSURE], p_hi)
         slip = estimated_slip(meas[MeasIndex.VX], meas[MeasIndex.OMEGA0 + w], re, params[BBParam.V_MIN])
         u = np.sign(params[BBParam.TARGET] - slip)
         torque_out[w] = kf * p
         yu = k_r * u
         p_next = p + yu * dt + (y - yu) * tau * (1.0 - a)
-        st[BBState.PRESSURE] = min(max(p_next, 0.0), p_hi)
-        st[BBState.LAG] = yu + (y - yu) * a
+        state[b + BBState.PRESSURE] = min(max(p_next, 0.0), p_hi)
+        state[b + BBState.LAG] = yu + (y - yu) * a
         if w == 0:
             outputs_out[BBOutput.MODE] = 1.0 if u >= 0.0 else 2.0
             outputs_out[BBOutput.PRESSURE] = p

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from flatbrake.control.flatness import decel_max_core, peak_slip_velocity_core
+from flatbrake.control.flatness import peak_core
 from flatbrake.control.model import ModelIndex, stribeck_w
 from flatbrake.errors import ParameterError
 from flatbrake.params import Params, choice, param
@@ -60,6 +60,7 @@ __all__ = [
     "outer_correction_core",
     "outer_gains",
     "peak_ratio",
+    "peak_ratio_at_core",
     "peak_ratio_core",
     "rolling_radius_core",
     "switch_core",
@@ -256,12 +257,21 @@ def peak_ratio_core(vx: float, vr: float, mp: np.ndarray) -> float:
     """
     if not (vx > 0.0) or not (vr > 0.0):
         return 0.0
-    if vr >= peak_slip_velocity_core(vx, mp):
+    a_max, vr_peak = peak_core(vx, mp)
+    return peak_ratio_at_core(vx, vr, mp, a_max, vr_peak)
+
+
+@numba.njit(cache=True)
+def peak_ratio_at_core(vx: float, vr: float, mp: np.ndarray, a_max: float, vr_peak: float) -> float:
+    """:func:`peak_ratio_core` given the model's peak at ``vx``, ``a_max`` and ``vr_peak`` (``peak_core``)."""
+    if not (vx > 0.0) or not (vr > 0.0):
+        return 0.0
+    if vr >= vr_peak:
         return 1.0
     w = (vr / mp[ModelIndex.V_S]) ** mp[ModelIndex.ALPHA]
     g = stribeck_w(w, mp[ModelIndex.MU_C], mp[ModelIndex.MU_S])
     z = vr / (mp[ModelIndex.S0] * vr / g + mp[ModelIndex.KAPPA] * (vx - vr))
-    return min(1.0, mp[ModelIndex.K_ACC] * z / decel_max_core(vx, mp))
+    return min(1.0, mp[ModelIndex.K_ACC] * z / a_max)
 
 
 @numba.njit(cache=True)

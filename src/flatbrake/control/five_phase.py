@@ -197,25 +197,25 @@ def five_phase_step(state: Any, params: Any, meas: Any, request: float, dt: floa
     mass = params[FiveParam.MASS]
     alpha = dt / (params[FiveParam.FILTER] + dt)
     for w in range(nw):
-        st = state[N_FIVE_STATE * w:N_FIVE_STATE * (w + 1)]
+        b = N_FIVE_STATE * w
         re = params[FiveParam.RADIUS0 + w]
         omega = meas[MeasIndex.OMEGA0 + w]
-        if st[FiveState.STARTED] != 0.0:
-            raw = re * (omega - st[FiveState.OMEGA_PREV]) / dt - meas[MeasIndex.AX]
-            st[FiveState.X2] += alpha * (raw - st[FiveState.X2])
-        st[FiveState.OMEGA_PREV] = omega
-        st[FiveState.STARTED] = 1.0
-        x2 = st[FiveState.X2]
+        if state[b + FiveState.STARTED] != 0.0:
+            raw = re * (omega - state[b + FiveState.OMEGA_PREV]) / dt - meas[MeasIndex.AX]
+            state[b + FiveState.X2] += alpha * (raw - state[b + FiveState.X2])
+        state[b + FiveState.OMEGA_PREV] = omega
+        state[b + FiveState.STARTED] = 1.0
+        x2 = state[b + FiveState.X2]
         if request <= 0.0:
-            st[FiveState.PHASE] = Phase.IDLE.value
-            st[FiveState.TORQUE] = 0.0
-            st[FiveState.MEMORY] = 0.0
+            state[b + FiveState.PHASE] = Phase.IDLE.value
+            state[b + FiveState.TORQUE] = 0.0
+            state[b + FiveState.MEMORY] = 0.0
         else:
             m_hi = min(request_torque(request, mass, re, nw), params[FiveParam.TORQUE_MAX])
-            phase = st[FiveState.PHASE]
+            phase = state[b + FiveState.PHASE]
             if phase == Phase.IDLE.value:
                 phase = Phase.APPLY.value
-            mem = st[FiveState.MEMORY]
+            mem = state[b + FiveState.MEMORY]
             eps = params[FiveParam.EPS]
             if mem > 0.0:
                 eps = max(params[FiveParam.EPS_MIN], params[FiveParam.EPS_RATIO] * nw * mem / (mass * re))
@@ -223,11 +223,11 @@ def five_phase_step(state: Any, params: Any, meas: Any, request: float, dt: floa
                 phase = Phase.OFF.value
             else:
                 nxt = next_phase(phase, x2, eps, params[FiveParam.RELEASE_EXIT] * eps,
-                                 st[FiveState.PHASE_TIME], params[FiveParam.HOLD_TIME])
+                                 state[b + FiveState.PHASE_TIME], params[FiveParam.HOLD_TIME])
                 if nxt == Phase.RELEASE.value and phase != Phase.RELEASE.value:
-                    st[FiveState.MEMORY] = st[FiveState.TORQUE]
+                    state[b + FiveState.MEMORY] = state[b + FiveState.TORQUE]
                 phase = nxt
-            mem = st[FiveState.MEMORY]
+            mem = state[b + FiveState.MEMORY]
             if phase == Phase.APPLY.value or phase == Phase.OFF.value:
                 rate = params[FiveParam.K1]
             elif phase == Phase.RELEASE.value:
@@ -235,16 +235,17 @@ def five_phase_step(state: Any, params: Any, meas: Any, request: float, dt: floa
             elif phase == Phase.REAPPLY.value:
                 rate = params[FiveParam.R4] * mem
             elif phase == Phase.SLOW_APPLY.value:
-                growth = math.exp(st[FiveState.PHASE_TIME] / params[FiveParam.SLOW_GROWTH])
+                growth = math.exp(state[b + FiveState.PHASE_TIME] / params[FiveParam.SLOW_GROWTH])
                 rate = params[FiveParam.R5] * mem * growth
             else:
                 rate = 0.0
-            st[FiveState.PHASE_TIME] = st[FiveState.PHASE_TIME] + dt if phase == st[FiveState.PHASE] else dt
-            st[FiveState.PHASE] = phase
-            st[FiveState.TORQUE] = min(max(st[FiveState.TORQUE] + rate * dt, 0.0), m_hi)
-        torque_out[w] = st[FiveState.TORQUE]
+            same = phase == state[b + FiveState.PHASE]
+            state[b + FiveState.PHASE_TIME] = state[b + FiveState.PHASE_TIME] + dt if same else dt
+            state[b + FiveState.PHASE] = phase
+            state[b + FiveState.TORQUE] = min(max(state[b + FiveState.TORQUE] + rate * dt, 0.0), m_hi)
+        torque_out[w] = state[b + FiveState.TORQUE]
         if w == 0:
-            outputs_out[FiveOutput.MODE] = st[FiveState.PHASE]
+            outputs_out[FiveOutput.MODE] = state[b + FiveState.PHASE]
             outputs_out[FiveOutput.X2] = x2
 
 

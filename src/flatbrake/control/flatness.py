@@ -66,6 +66,7 @@ __all__ = [
     "max_zdot",
     "partials",
     "partials_core",
+    "peak_core",
     "peak_slip_velocity",
     "peak_slip_velocity_core",
     "solve_slip_velocity_core",
@@ -360,24 +361,39 @@ def peak_slip_velocity_core(vx: float, mp: np.ndarray) -> float:
 
 
 @numba.njit(cache=True)
-def decel_max_core(vx: float, mp: np.ndarray) -> float:
-    """Largest attainable steady deceleration ``K z_peak(vx)`` (m/s^2), scalar, compiled.
-
-    For ``vx <= 0`` the limit ``vx -> 0+``, ``Fn mu_s / m``.
-    """
+def _decel_at_peak(vx: float, s: float, kind: int, mp: np.ndarray) -> float:
+    """``K z_ss`` at the peak slip velocity ``s`` of :func:`_peak_slip` (``vx > 0``)."""
     s0 = mp[ModelIndex.S0]
     k = mp[ModelIndex.K_ACC]
     mu_c = mp[ModelIndex.MU_C]
     mu_s = mp[ModelIndex.MU_S]
-    if not (vx > 0.0):
-        return k * mu_s / s0
-    s, kind = _peak_slip(vx, mp)
     if kind == _LOCK or s == 0.0:
         w = (s / mp[ModelIndex.V_S]) ** mp[ModelIndex.ALPHA]
         return k * stribeck_w(w, mu_c, mu_s) / s0
     w = (s / mp[ModelIndex.V_S]) ** mp[ModelIndex.ALPHA]
     g = stribeck_w(w, mu_c, mu_s)
     return k * s / (s0 * s / g + mp[ModelIndex.KAPPA] * (vx - s))
+
+
+@numba.njit(cache=True)
+def decel_max_core(vx: float, mp: np.ndarray) -> float:
+    """Largest attainable steady deceleration ``K z_peak(vx)`` (m/s^2), scalar, compiled.
+
+    For ``vx <= 0`` the limit ``vx -> 0+``, ``Fn mu_s / m``.
+    """
+    if not (vx > 0.0):
+        return mp[ModelIndex.K_ACC] * mp[ModelIndex.MU_S] / mp[ModelIndex.S0]
+    s, kind = _peak_slip(vx, mp)
+    return _decel_at_peak(vx, s, kind, mp)
+
+
+@numba.njit(cache=True)
+def peak_core(vx: float, mp: np.ndarray) -> tuple[float, float]:
+    """``(decel_max_core(vx), peak_slip_velocity_core(vx))`` from one peak search, compiled."""
+    s, kind = _peak_slip(vx, mp)
+    if not (vx > 0.0):
+        return mp[ModelIndex.K_ACC] * mp[ModelIndex.MU_S] / mp[ModelIndex.S0], s
+    return _decel_at_peak(vx, s, kind, mp), s
 
 
 @numba.njit(cache=True)

@@ -79,11 +79,11 @@ from flatbrake.control.feedback import (
     inner_integrate_core,
     outer_correction_core,
     outer_gains,
-    peak_ratio_core,
+    peak_ratio_at_core,
     rolling_radius_core,
     switch_core,
 )
-from flatbrake.control.flatness import decel_max_core, inverse_core
+from flatbrake.control.flatness import inverse_core, peak_core
 from flatbrake.control.limiter import (
     apply_limiter_core,
     constrain_torque_core,
@@ -428,24 +428,30 @@ def constraints_stage(s: Any, params: Any, inner_kind: int, mb_total: float, e: 
 
 
 @register_jitable(inline="always")
-def peak_ratio_stage(s: Any, params: Any, mp: Any, dt: float, vx: float, om: float, ok: bool,
-                     re_k: float) -> float:
-    """The measured slip velocity, low-passed, through the model's steady characteristic (-)."""
+def peak_ratio_stage(s: Any, params: Any, mp: Any, dt: float, vx: float, om: float, ok: bool, re_k: float,
+                     a_max: float, vr_peak: float) -> float:
+    """The measured slip velocity, low-passed, through the model's steady characteristic (-).
+
+    ``a_max`` and ``vr_peak``: the model's peak at ``vx`` (:func:`~flatbrake.control.flatness.peak_core`).
+    """
     t_slip = params[FlatnessParam.T_SLIP]
     k_slip = 1.0 - math.exp(-dt / t_slip) if t_slip > 0.0 else 1.0
     if ok:
         s[FlatnessState.VR_F] += k_slip * (vx - re_k * om - s[FlatnessState.VR_F])
-    return peak_ratio_core(vx, s[FlatnessState.VR_F], mp)
+    return peak_ratio_at_core(vx, s[FlatnessState.VR_F], mp, a_max, vr_peak)
 
 
 @register_jitable(inline="always")
-def switch_stage(s: Any, params: Any, mp: Any, x: Any, dt: float, vx: float, ok: bool, ratio: float,
+def switch_stage(s: Any, params: Any, x: Any, dt: float, vx: float, ok: bool, ratio: float, a_max: float,
                  beta: float, v_err: float, a_k: float, saturated: int, mode: int) -> int:
-    """The outer loop's switch and blend factor; returns the mode (``OUTER_OFF``, ``SWITCHING``)."""
+    """The outer loop's switch and blend factor; returns the mode (``OUTER_OFF``, ``SWITCHING``).
+
+    ``a_max`` is the model's largest deceleration at ``vx`` (the scale of the deceleration band).
+    """
     was_on = s[FlatnessState.ON] > 0.0
     now_on = was_on
     if vx > params[FlatnessParam.V_SWITCH] and ok:
-        band = params[FlatnessParam.BAND] * decel_max_core(vx, mp)
+        band = params[FlatnessParam.BAND] * a_max
         now_on = switch_core(was_on, int(params[FlatnessParam.SW_KIND]), ratio, s[FlatnessState.VR_F] / vx,
                              params[FlatnessParam.OFF_LEVEL], params[FlatnessParam.ON_LEVEL],
                              params[FlatnessParam.OFF_SLIP], params[FlatnessParam.ON_SLIP],
@@ -542,18 +548,17 @@ def flatness_step(state: Any, params: Any, meas: Any, request: float, dt: float,
 
     # 3. outer loop and the commanded flag
     beta = s[FlatnessState.BETA]
-    da = s[FlatnessState.DA]
-    dj = s[FlatnessState.DJ]
-    du = 0.0
+    da, dj, du = s[FlatnessState.DA], s[FlatnessState.DJ], 0.0
     a_lim = -math.inf
-    limited = False
-    saturated = 0
+    a_max = vr_peak = math.nan
+    limited, saturated = False, 0
     if planned:
         v_inv = max(v_mid, 0.0)
         v_stop = min(vx, v_inv)
         a_c, j_c, u_c = a_mid, j_mid, u_mid
     else:
-        a_lim = -(1.0 - params[FlatnessParam.MARGIN]) * decel_max_core(vx, mp)
+        a_max, vr_peak = peak_core(vx, mp)  # one peak search serves limit, peak ratio and switch
+        a_lim = -(1.0 - params[FlatnessParam.MARGIN]) * a_max
         if outer_on:
             du = outer_stage(s, params, dt, outer_kind, beta, ax, ok_v, ok_ax, v_k - vx, a_k, dj)
         # the limiter cut the request: the driver wants more, so the outer loop may add
@@ -569,9 +574,7 @@ def flatness_step(state: Any, params: Any, meas: Any, request: float, dt: float,
     v_hi = params[FlatnessParam.V_HI]
     w = stop_weight_core(v_stop, v_lo, v_hi)
     mode = FlatnessMode.FINAL.value if w > 0.0 else FlatnessMode.TRACKING.value
-    vr = math.nan
-    vr_k = math.nan
-    mb_ff = math.nan
+    vr = vr_k = mb_ff = math.nan
     if w < 1.0:
         vr, vr_k, mb_ff, flag = inverse_stage(s, mp, v_inv, a_c, j_c, u_c, dt)
         if flag != 0 and (planned or w == 0.0):
@@ -585,15 +588,16 @@ def flatness_step(state: Any, params: Any, meas: Any, request: float, dt: float,
     # 7. switch of the outer loop (the peak ratio also when it is recorded)
     ratio = 0.0
     if outer_on or outputs_out.shape[0] > FlatnessOutput.PEAK_RATIO:
-        ratio = peak_ratio_stage(s, params, mp, dt, vx, om, ok, re_k)
+        if planned:
+            a_max, vr_peak = peak_core(vx, mp)
+        ratio = peak_ratio_stage(s, params, mp, dt, vx, om, ok, re_k, a_max, vr_peak)
     if outer_on:
-        mode = switch_stage(s, params, mp, x, dt, vx, ok, ratio, beta, v_k - vx, a_k, saturated, mode)
+        mode = switch_stage(s, params, x, dt, vx, ok, ratio, a_max, beta, v_k - vx, a_k, saturated, mode)
 
     # 8. outputs at t_k, then advance
     d_c = -a_c
     idle = r <= 0.0 and d_c <= 0.0 and mb <= 0.0
-    if idle:
-        mode = FlatnessMode.IDLE.value
+    mode = FlatnessMode.IDLE.value if idle else mode
     outputs_stage(outputs_out, mode, v_k, a_k, vr, tflag, beta, d_c, omega_ref, mb_ff, ratio)
     advance_stage(s, ad, bd, c, x, work, r, outer_on, da, dj, du, dt, a_lim, limited, idle)
     for wheel in range(torque_out.shape[0]):

@@ -157,10 +157,10 @@ def slip_pi_step(state: Any, params: Any, meas: Any, request: float, dt: float,
     vx = meas[MeasIndex.VX]
     if request <= 0.0:
         for w in range(nw):
-            st = state[N_SP_STATE * w:N_SP_STATE * (w + 1)]
-            st[SPState.INTEGRATOR] = 0.0
-            st[SPState.HELD] = 0.0
-            st[SPState.LOW] = 0.0
+            b = N_SP_STATE * w
+            state[b + SPState.INTEGRATOR] = 0.0
+            state[b + SPState.HELD] = 0.0
+            state[b + SPState.LOW] = 0.0
             torque_out[w] = 0.0
         outputs_out[SPOutput.MODE] = SlipPIMode.IDLE.value
         outputs_out[SPOutput.SLIP_EST] = 0.0
@@ -168,30 +168,30 @@ def slip_pi_step(state: Any, params: Any, meas: Any, request: float, dt: float,
     ff = params[SPParam.FF]
     kp = params[SPParam.KP]
     for w in range(nw):
-        st = state[N_SP_STATE * w:N_SP_STATE * (w + 1)]
+        b = N_SP_STATE * w
         re = params[SPParam.RADIUS0 + w]
         m_hi = min(request_torque(request, params[SPParam.MASS], re, nw), params[SPParam.TORQUE_MAX])
         slip = estimated_slip(vx, meas[MeasIndex.OMEGA0 + w], re, params[SPParam.V_LOW])
-        if st[SPState.LOW] != 0.0 or vx < params[SPParam.V_LOW]:
-            st[SPState.LOW] = 1.0
-            m = min(st[SPState.HELD], m_hi)
+        if state[b + SPState.LOW] != 0.0 or vx < params[SPParam.V_LOW]:
+            state[b + SPState.LOW] = 1.0
+            m = min(state[b + SPState.HELD], m_hi)
             mode = SlipPIMode.LOW_SPEED.value
         else:
             e = (params[SPParam.TARGET] - slip) * vx
-            m_pi = ff + kp * e + st[SPState.INTEGRATOR]
+            m_pi = ff + kp * e + state[b + SPState.INTEGRATOR]
             if request <= params[SPParam.ENGAGE] or m_pi >= m_hi:
                 m = m_hi
-                st[SPState.INTEGRATOR] = m_hi - ff - kp * e
+                state[b + SPState.INTEGRATOR] = m_hi - ff - kp * e
                 mode = SlipPIMode.PEDAL.value
             elif m_pi <= 0.0:
                 m = 0.0
-                st[SPState.INTEGRATOR] = -ff - kp * e
+                state[b + SPState.INTEGRATOR] = -ff - kp * e
                 mode = SlipPIMode.SLIP_CONTROL.value
             else:
                 m = m_pi
-                st[SPState.INTEGRATOR] += params[SPParam.KI] * e * dt
+                state[b + SPState.INTEGRATOR] += params[SPParam.KI] * e * dt
                 mode = SlipPIMode.SLIP_CONTROL.value
-            st[SPState.HELD] = m
+            state[b + SPState.HELD] = m
         torque_out[w] = m
         if w == 0:
             outputs_out[SPOutput.MODE] = mode
