@@ -41,22 +41,6 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     "vehicle": ("control", "sim"),
 }
 
-# Cycles that exist on this branch in code of other areas, each as the set of its modules.
-# Merge aid: the lead empties this list once the branches that break them are merged; the
-# test fails on a listed cycle that no longer exists, so the list cannot go stale.
-KNOWN_CYCLES: tuple[frozenset[str], ...] = (
-    frozenset({"flatbrake.control.limiter", "flatbrake.control.trajectory"}),
-    frozenset({"flatbrake.tyre.lugre", "flatbrake.tyre.lugre_distributed", "flatbrake.tyre.lugre_lumped"}),
-)
-
-# Imports against the layer order that exist on this branch in code of other areas
-# (importer, imported). Merge aid, emptied like KNOWN_CYCLES.
-KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
-    # the .tir reader returns the rigid-ring belt parameters of the vehicle layer
-    ("flatbrake.tyre.tir", "flatbrake.vehicle.params"),
-})
-
-
 # -- the graph -------------------------------------------------------------------------
 def _modules(root: Path = SRC) -> dict[str, Path]:
     out = {}
@@ -198,11 +182,8 @@ def test_cycle_finder_on_a_toy_graph() -> None:
 
 def test_no_import_cycles(graph: dict[str, set[str]]) -> None:
     groups = cyclic_groups(graph)
-    new = [g for g in groups if g not in KNOWN_CYCLES]
-    gone = [sorted(g) for g in KNOWN_CYCLES if g not in groups]
-    text = "\n".join(" -> ".join(a_cycle(graph, g)) for g in new)
-    assert not new, f"import cycles:\n{text}"
-    assert not gone, f"listed in KNOWN_CYCLES but no longer cyclic (remove them): {gone}"
+    text = "\n".join(" -> ".join(a_cycle(graph, g)) for g in groups)
+    assert not groups, f"import cycles:\n{text}"
 
 
 def test_every_module_has_a_layer(graph: dict[str, set[str]]) -> None:
@@ -222,12 +203,10 @@ def test_the_layer_rules(graph: dict[str, set[str]]) -> None:
 
 
 def test_layers_only_look_down(graph: dict[str, set[str]]) -> None:
-    upward = {(m, d) for m, deps in graph.items() for d in deps if LAYERS[layer_of(d)] > LAYERS[layer_of(m)]}
-    new = sorted(upward - KNOWN_UPWARD)
-    gone = sorted(KNOWN_UPWARD - upward)
-    assert not new, "imports of a higher layer:\n" + "\n".join(
-        f"{m} ({layer_of(m)}) -> {d} ({layer_of(d)})" for m, d in new)
-    assert not gone, f"listed in KNOWN_UPWARD but no longer imported (remove them): {gone}"
+    upward = sorted((m, d) for m, deps in graph.items() for d in deps
+                    if LAYERS[layer_of(d)] > LAYERS[layer_of(m)])
+    assert not upward, "imports of a higher layer:\n" + "\n".join(
+        f"{m} ({layer_of(m)}) -> {d} ({layer_of(d)})" for m, d in upward)
 
 
 def test_the_toml_writer_is_a_leaf(graph: dict[str, set[str]]) -> None:

@@ -8,9 +8,10 @@ import pytest
 from flatbrake.constants import G
 from flatbrake.control.base import ControllerEnv, Measurement
 from flatbrake.control.five_phase import FivePhaseController, FivePhaseParams, Phase, next_phase
+from flatbrake.experiments.run import build_run, run_scenario, with_controller
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim.metrics import peak_mu, summary
-from flatbrake.sim.run import build_run, run_scenario, with_controller
+from flatbrake.sim.metrics import peak_mu
 from flatbrake.sim.simulator import simulate
 
 ENV = ControllerEnv(n_wheels=1, wheel_names=("wheel",), dt=1e-3, torque_max=2500.0, rate_max=1e9,

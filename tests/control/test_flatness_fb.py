@@ -15,9 +15,10 @@ from flatbrake.control.flatness_fb import FlatnessController, FlatnessFFInnerCon
 from flatbrake.control.flatness_law import FlatnessMode
 from flatbrake.control.registry import compiled_step, make_controller
 from flatbrake.errors import ParameterError
+from flatbrake.experiments.run import run_scenario, with_controller
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
-from flatbrake.sim.metrics import summary, wheel_lock_time
-from flatbrake.sim.run import run_scenario, with_controller
+from flatbrake.sim.metrics import wheel_lock_time
 
 ENV = ControllerEnv(1, ("wheel",), 1e-3, 2500.0, 1e9, (0.31,))
 #: flatness-ff with the filter and limiter of `flatness`, so the two differ only by the loops
@@ -116,7 +117,7 @@ def test_garbage_measurements_give_a_safe_finite_torque() -> None:
 
 def test_python_and_compiled_paths_agree_in_a_run() -> None:
     sc = apply_overrides(load_scenario("emergency-wet"), ["initial_speed_kmh=40", "sim.t_max=1.0"])
-    from flatbrake.sim.run import build_run
+    from flatbrake.experiments.run import build_run
     from flatbrake.sim.simulator import simulate
 
     out = []

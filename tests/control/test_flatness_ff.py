@@ -90,8 +90,8 @@ def test_built_from_a_parameter_table_and_checked() -> None:
                                   for s in ("dry", "wet", "snow", "ice")])
 def test_builtin_nominal_scenarios_with_the_feed_forward(name: str) -> None:
     """Issue 4 acceptance through the scenario layer: the model is the scenario's own plant."""
+    from flatbrake.experiments.run import build_run, run_scenario, with_controller
     from flatbrake.io.scenario import load_scenario
-    from flatbrake.sim.run import build_run, run_scenario, with_controller
 
     sc = with_controller(load_scenario(name), "flatness-ff")
     model = build_run(sc).controller.params.model

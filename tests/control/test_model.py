@@ -8,8 +8,8 @@ from flatbrake.constants import G
 from flatbrake.control.flatness import max_decel
 from flatbrake.control.model import FACTOR_NAMES, ControllerModelParams, ModelIndex
 from flatbrake.errors import ParameterError
+from flatbrake.experiments.run import build_run
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim.run import build_run
 from flatbrake.tyre.surfaces import surface_params
 
 

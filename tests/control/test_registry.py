@@ -20,10 +20,10 @@ from flatbrake.control.registry import (
     register_controller,
 )
 from flatbrake.errors import ParameterError
+from flatbrake.experiments.run import build_run
 from flatbrake.io.scenario import apply_overrides, load_scenario
 from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
-from flatbrake.sim.run import build_run
 from flatbrake.sim.simulator import controller_env, simulate
 
 # -- the new controller: a file of its own in real use -----------------------------------------
@@ -105,8 +105,6 @@ def test_a_controller_registered_at_run_time_runs_in_a_simulation(registered: ty
     assert res.vehicle["vx_seen"][-1] < sc.v0
 
 
-@pytest.mark.skip(reason="enable at merge: the kernel compiles run-time controller kinds into uncached "
-                         "twins (plant branch); on this branch the on-disk kernel cache must not see them")
 def test_a_controller_registered_at_run_time_runs_compiled(registered: type) -> None:
     sc = apply_overrides(load_scenario("emergency-dry"), ["sim.t_max=0.3"])
     setup, env = _setup(sc)

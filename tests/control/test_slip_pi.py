@@ -14,9 +14,9 @@ from flatbrake.control.slip_pi import (
     estimated_slip,
     request_torque,
 )
+from flatbrake.experiments.run import build_run, run_scenario, with_controller
+from flatbrake.experiments.summary import summary
 from flatbrake.io.scenario import load_scenario
-from flatbrake.sim.metrics import summary
-from flatbrake.sim.run import build_run, run_scenario, with_controller
 from flatbrake.sim.simulator import simulate
 
 ENV = ControllerEnv(n_wheels=1, wheel_names=("wheel",), dt=1e-3, torque_max=2500.0, rate_max=1e9,

@@ -11,7 +11,6 @@ from flatbrake.tyre.tir import (
     parse_tir,
     read_tir,
     rigid_ring_from_tir,
-    rigid_ring_params_from_tir,
     sample_tir_path,
 )
 from flatbrake.vehicle.params import RigidRingParams
@@ -102,7 +101,7 @@ def test_sample_is_package_data_with_belt_data() -> None:
         assert section in t.sections
     assert rigid_ring_from_tir(t) == {"belt_mass": 7.0, "belt_inertia": 0.6, "freq_long": 80.0,
                                       "freq_windup": 70.0, "damp_long": 0.04, "damp_windup": 0.04}
-    assert rigid_ring_params_from_tir(t) == RigidRingParams()
+    assert RigidRingParams.from_tir(t) == RigidRingParams()
 
 
 def test_missing_belt_data_is_named() -> None:

@@ -28,12 +28,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING
 
 from flatbrake.errors import TirFileError
-
-if TYPE_CHECKING:
-    from flatbrake.vehicle.params import RigidRingParams
 
 __all__ = [
     "RIGID_RING_KEYS",
@@ -42,7 +38,6 @@ __all__ = [
     "parse_tir",
     "read_tir",
     "rigid_ring_from_tir",
-    "rigid_ring_params_from_tir",
     "sample_tir_path",
 ]
 
@@ -274,10 +269,3 @@ def rigid_ring_from_tir(tir: TirFile) -> dict[str, float]:
     if absent:
         raise TirFileError(f"{tir.source}: rigid-ring data missing: {', '.join(absent)}")
     return {name: tir.number(s, k) for (s, k), name in RIGID_RING_KEYS.items()}
-
-
-def rigid_ring_params_from_tir(tir: TirFile) -> RigidRingParams:
-    """:class:`~flatbrake.vehicle.params.RigidRingParams` from a property file (validated)."""
-    from flatbrake.vehicle.params import RigidRingParams
-
-    return RigidRingParams(**rigid_ring_from_tir(tir))

@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from flatbrake.constants import G
 from flatbrake.errors import ParameterError
 from flatbrake.params import Params, choice, param
+
+if TYPE_CHECKING:
+    from flatbrake.tyre.tir import TirFile
 
 __all__ = [
     "ActuatorParams",
@@ -70,6 +74,16 @@ class RigidRingParams(Params):
     freq_windup: float = param(70.0, unit="Hz", lo=0.0, lo_open=True, doc="rotational (wind-up) belt mode")
     damp_long: float = param(0.04, unit="-", lo=0.0, hi=2.0, doc="damping ratio of the longitudinal mode")
     damp_windup: float = param(0.04, unit="-", lo=0.0, hi=2.0, doc="damping ratio of the wind-up mode")
+
+    @classmethod
+    def from_tir(cls, tir: TirFile) -> RigidRingParams:
+        """Belt parameters from the ``[INERTIA]``/``[STRUCTURAL]`` sections of a ``.tir`` file (validated).
+
+        See :func:`flatbrake.tyre.tir.rigid_ring_from_tir` for the keys read.
+        """
+        from flatbrake.tyre.tir import rigid_ring_from_tir
+
+        return cls(**rigid_ring_from_tir(tir))
 
 
 @dataclass(frozen=True)
