@@ -461,6 +461,30 @@ def fit_lumped(target: FitTarget, base: LuGreParams = LUGRE_SET_B,
         residual exceeds ``options.max_rms`` (``exc.result`` holds the rejected result).
     """
     opt = options or FitOptions()
+    names = _fit_names(target, base, opt)
+    base_ratio = base.kappa / base.sigma0
+    fixed = {"ratio": base_ratio, "sigma2": base.sigma2}
+    small = (target.slip > 0.0) & (target.slip <= 0.02) & (target.mu > 0.0)
+    ratio0 = float(np.median(target.slip[small] / target.mu[small])) if opt.fit_ratio and np.any(small) \
+        else base_ratio
+    best = _best_of_starts(names, fixed, target, ratio0, opt)
+    values = dict(fixed)
+    values.update(_decode(names, best.x))
+    params = _build_params(base, values, opt)
+    r = _model_mu(names, best.x, fixed, target) - target.mu
+    rms = float(np.sqrt(np.mean(r**2)))
+    peaks = tuple(_speed_peak(target, params, v) for v in target.speeds)
+    converged = bool(best.status > 0 and np.all(np.isfinite(r)))
+    ok = converged and rms <= opt.max_rms
+    held = ("kappa" if opt.hold == "kappa" else "sigma0") if opt.fit_ratio else "both"
+    result = FitResult(params, target, names, held, rms, float(np.max(np.abs(r))), peaks, ok,
+                       str(best.message), int(best.nfev), opt.max_rms)
+    _reject(result, converged)
+    return result
+
+
+def _fit_names(target: FitTarget, base: LuGreParams, opt: FitOptions) -> tuple[str, ...]:
+    """Check what :func:`fit_lumped` is given; the names of the fitted parameters."""
     if base.stiffness != "load":
         raise ParameterError("fit_lumped: base.stiffness must be 'load' (the fit works on normalised sigma0)")
     if getattr(base, "sliding_speed", "slip") != "slip":
@@ -474,11 +498,12 @@ def fit_lumped(target: FitTarget, base: LuGreParams = LUGRE_SET_B,
         (("sigma2",) if opt.fit_sigma2 else ())
     if target.mu.size <= len(names):
         raise FitError(f"{target.name}: {target.mu.size} points cannot determine {len(names)} parameters")
-    base_ratio = base.kappa / base.sigma0
-    fixed = {"ratio": base_ratio, "sigma2": base.sigma2}
-    small = (target.slip > 0.0) & (target.slip <= 0.02) & (target.mu > 0.0)
-    ratio0 = float(np.median(target.slip[small] / target.mu[small])) if opt.fit_ratio and np.any(small) \
-        else base_ratio
+    return names
+
+
+def _best_of_starts(names: tuple[str, ...], fixed: dict[str, float], target: FitTarget, ratio0: float,
+                    opt: FitOptions) -> Any:
+    """``least_squares`` from every start of :func:`_starts`; the best converged solution."""
     lo, hi = _bounds(names)
 
     def residual(x: np.ndarray) -> np.ndarray:
@@ -492,30 +517,24 @@ def fit_lumped(target: FitTarget, base: LuGreParams = LUGRE_SET_B,
         if best is None or (sol.status > 0 and (best.status <= 0 or sol.cost < best.cost)):
             best = sol
     assert best is not None
-    values = dict(fixed)
-    values.update(_decode(names, best.x))
-    params = _build_params(base, values, opt)
-    r = residual(best.x)
-    rms = float(np.sqrt(np.mean(r**2)))
-    peaks = tuple(_speed_peak(target, params, v) for v in target.speeds)
-    converged = bool(best.status > 0 and np.all(np.isfinite(r)))
-    ok = converged and rms <= opt.max_rms
-    held = ("kappa" if opt.hold == "kappa" else "sigma0") if opt.fit_ratio else "both"
-    result = FitResult(params, target, names, held, rms, float(np.max(np.abs(r))), peaks, ok,
-                       str(best.message), int(best.nfev), opt.max_rms)
+    return best
+
+
+def _reject(result: FitResult, converged: bool) -> None:
+    """Raise :class:`FitError` (holding ``result``) for a fit that did not converge or is too poor."""
+    target, rms, max_rms = result.target, result.rms, result.max_rms
     if not converged:
-        err = FitError(f"{target.name}: the lumped LuGre fit did not converge ({best.message}); "
+        err = FitError(f"{target.name}: the lumped LuGre fit did not converge ({result.message}); "
                        f"RMS residual {rms:.4g}")
         err.result = result  # type: ignore[attr-defined]
         raise err
-    if not ok:
+    if not result.success:
         err = FitError(f"{target.name}: RMS residual {rms:.4g} (in mu) exceeds the threshold "
-                       f"max_rms = {opt.max_rms:g}; the lumped LuGre model cannot represent this target "
+                       f"max_rms = {max_rms:g}; the lumped LuGre model cannot represent this target "
                        f"at speeds {', '.join(f'{v:g}' for v in target.speeds)} m/s (a speed-independent "
                        "curve fits better at fewer speeds; or raise max_rms)")
         err.result = result  # type: ignore[attr-defined]
         raise err
-    return result
 
 
 def _build_params(base: LuGreParams, v: dict[str, float], opt: FitOptions) -> LuGreParams:
