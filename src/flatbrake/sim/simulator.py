@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from flatbrake.control.base import Controller, ControllerEnv, MeasIndex, Measurement
+from flatbrake.control.base import CompiledController, Controller, ControllerEnv, MeasIndex, Measurement
 from flatbrake.control.registry import is_builtin_kind, kind_tag
 from flatbrake.errors import ParameterError
 from flatbrake.sim import _kernels as K
@@ -197,35 +197,46 @@ def simulate(
     n_out = len(controller.output_names)
     run = _Run(plant, n_out, float(v0), request, sim, actuator, sensors, road)
     K.seed_noise(int(sensors.seed % 2**32))
-    total_samples = math.ceil((sim.t_max + sim.hold_time) / sim.dt_control) + 2
-    chunk = max(1, round(_PROGRESS_CHUNK / sim.dt_control)) if progress is not None else total_samples
     # Only built-in plants and controllers go into the on-disk kernel cache (see _kernels).
     builtin = is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind))
     entry = K.entry_points(builtin)
     if cc is not None:
-        cparams = np.ascontiguousarray(cc.params, dtype=float)
-        cstate = np.array(cc.state0, dtype=float)
-        while run.status != K.Status.DONE:
-            entry.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cparams, cstate, chunk)
-            if progress is not None:
-                progress(min(run.t, sim.t_max), sim.t_max)
+        _loop_compiled(entry, run, cc, sim, progress)
     else:
-        meas_vec, u_cmd, outs = run.state.meas, run.state.u_cmd, run.state.outs
-        fclock = run.state.fclock
-        nw = plant.n_wheels
-        next_report = _PROGRESS_CHUNK
-        while run.status != K.Status.DONE:
-            entry.sense(run.model, run.state)
-            meas = Measurement.from_array(meas_vec, nw)
-            u_cmd[:] = controller.step(meas, float(fclock[K.FClock.REQUEST]))
-            outs[:] = controller.outputs()
-            entry.run_period(run.model, run.state, run.rec)
-            if progress is not None and run.t >= next_report:
-                progress(min(run.t, sim.t_max), sim.t_max)
-                next_report += _PROGRESS_CHUNK
+        _loop_python(entry, run, controller, plant.n_wheels, sim, progress)
+    return _build_result(plant, controller, run, v0, sim, cc is not None, meta)
+
+
+def _loop_compiled(entry: K.EntryPoints, run: _Run, cc: CompiledController, sim: SimParams,
+                   progress: Callable[[float, float], None] | None) -> None:
+    """The compiled closed loop: one kernel call per progress chunk (the whole run without ``progress``)."""
+    total_samples = math.ceil((sim.t_max + sim.hold_time) / sim.dt_control) + 2
+    chunk = max(1, round(_PROGRESS_CHUNK / sim.dt_control)) if progress is not None else total_samples
+    cparams = np.ascontiguousarray(cc.params, dtype=float)
+    cstate = np.array(cc.state0, dtype=float)
+    while run.status != K.Status.DONE:
+        entry.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cparams, cstate, chunk)
         if progress is not None:
             progress(min(run.t, sim.t_max), sim.t_max)
-    return _build_result(plant, controller, run, v0, sim, cc is not None, meta)
+
+
+def _loop_python(entry: K.EntryPoints, run: _Run, controller: Controller, nw: int, sim: SimParams,
+                 progress: Callable[[float, float], None] | None) -> None:
+    """The Python loop: per sample, sensors (numba), the controller's ``step`` (Python), the plant (numba)."""
+    meas_vec, u_cmd, outs = run.state.meas, run.state.u_cmd, run.state.outs
+    fclock = run.state.fclock
+    next_report = _PROGRESS_CHUNK
+    while run.status != K.Status.DONE:
+        entry.sense(run.model, run.state)
+        meas = Measurement.from_array(meas_vec, nw)
+        u_cmd[:] = controller.step(meas, float(fclock[K.FClock.REQUEST]))
+        outs[:] = controller.outputs()
+        entry.run_period(run.model, run.state, run.rec)
+        if progress is not None and run.t >= next_report:
+            progress(min(run.t, sim.t_max), sim.t_max)
+            next_report += _PROGRESS_CHUNK
+    if progress is not None:
+        progress(min(run.t, sim.t_max), sim.t_max)
 
 
 def _build_result(plant: Plant, controller: Controller, run: _Run, v0: float, sim: SimParams,
