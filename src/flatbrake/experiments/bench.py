@@ -37,7 +37,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -49,6 +49,10 @@ from flatbrake.vehicle.params import ActuatorParams, QuarterCarParams, RequestPa
 from flatbrake.vehicle.quarter_car import Plant, QuarterCar, quarter_car_rhs
 from flatbrake.vehicle.road import Road
 from flatbrake.vehicle.tyre_spec import TyreSpec
+
+if TYPE_CHECKING:
+    from flatbrake.control.base import Controller
+    from flatbrake.sim.result import SimulationResult
 
 __all__ = ["ReferenceStop", "controller_step_time", "default_bench_controller", "reference_stop", "run_bench",
            "synthetic_measurements"]
@@ -105,46 +109,88 @@ def reference_stop(plant: Plant, road_tyre: np.ndarray, torque: float, v0: float
         ideal measurement and ``request``, and ``solve_ivp`` integrates the sample interval
         under the held torque (the natural solve_ivp implementation of a sampled-data loop).
     """
+    if atol is None:
+        atol = rtol * _state_scale(plant)
+    model = _Hybrid.build(plant, road_tyre, torque, v_stop, compiled_rhs)
+    t_stop, x, t_lock, pieces = _integrate(plant, model, v0, t_max, method, rtol, atol, controller, request,
+                                           dt_control)
+    return ReferenceStop(t_stop=t_stop, x_stop=np.asarray(x), t_lock=t_lock, sol=_dense(plant, pieces),
+                         n_rhs=model.count[0])
+
+
+def _state_scale(plant: Plant) -> np.ndarray:
+    """Typical size per state, the default ``atol / rtol`` of :func:`reference_stop`."""
+    scale = np.ones(plant.n_states)
+    scale[[plant.idx_x, plant.idx_vx, plant.idx_omega[0]]] = 10.0
+    scale[plant.idx_z[0]] = 1e-3
+    return scale
+
+
+@dataclass(frozen=True)
+class _Hybrid:
+    """The hybrid model for ``solve_ivp``: right-hand sides of both modes and the three events.
+
+    ``mb[0]`` is the brake torque in effect (the controller changes it per sample),
+    ``count[0]`` the right-hand-side evaluations so far.
+    """
+
+    f_free: Callable[[float, np.ndarray], np.ndarray]
+    f_locked: Callable[[float, np.ndarray], np.ndarray]
+    ev_stop: Callable[[float, np.ndarray], float]  #: vx - v_stop, falling: the end of the run
+    ev_lock: Callable[[float, np.ndarray], float]  #: Omega, falling: the wheel locks
+    ev_release: Callable[[float, np.ndarray], float]  #: wheel torque - brake torque, rising: it unlocks
+    mb: list[float]
+    count: list[int]
+
+    @classmethod
+    def build(cls, plant: Plant, road_tyre: np.ndarray, torque: float, v_stop: float,
+              compiled_rhs: bool) -> _Hybrid:
+        iv, io = plant.idx_vx, plant.idx_omega[0]
+        tp = np.ascontiguousarray(road_tyre, dtype=float)
+        pp = plant.pack()
+        count = [0]
+        mb = [float(torque)]
+
+        def f_free(t: float, x: np.ndarray) -> np.ndarray:
+            count[0] += 1
+            if compiled_rhs:
+                return _qc_rhs_compiled(pp, x, mb[0], 0.0, tp)
+            return plant.rhs(t, x, mb[0], tp)
+
+        def f_locked(t: float, x: np.ndarray) -> np.ndarray:
+            count[0] += 1
+            if compiled_rhs:
+                return _qc_rhs_compiled(pp, x, mb[0], 1.0, tp)
+            return plant.rhs(t, x, mb[0], tp, locked=[True])
+
+        def ev_stop(t: float, x: np.ndarray) -> float:
+            return x[iv] - v_stop
+
+        def ev_lock(t: float, x: np.ndarray) -> float:
+            return x[io]
+
+        def ev_release(t: float, x: np.ndarray) -> float:
+            return plant.wheel_torque(x, tp)[0] - mb[0]
+
+        for ev, direction in ((ev_stop, -1), (ev_lock, -1), (ev_release, 1)):
+            ev.terminal = True  # type: ignore[attr-defined]
+            ev.direction = direction  # type: ignore[attr-defined]
+        return cls(f_free, f_locked, ev_stop, ev_lock, ev_release, mb, count)
+
+
+def _integrate(plant: Plant, m: _Hybrid, v0: float, t_max: float, method: str, rtol: float, atol: Any,
+               controller: Any, request: float,
+               dt_control: float) -> tuple[float, np.ndarray, float, list[Any]]:
+    """Run the hybrid model from free rolling at ``v0``: ``(t_stop, x at the end, t_lock, pieces)``.
+
+    ``pieces`` are ``(t_start, t_end, dense solution)`` of every ``solve_ivp`` call; each call
+    ends at an event (mode switch or stop), a controller sample, ``t_max`` or a solver failure.
+    """
     from scipy.integrate import solve_ivp
 
     from flatbrake.control.base import Measurement
 
     iv, io = plant.idx_vx, plant.idx_omega[0]
-    if atol is None:
-        scale = np.ones(plant.n_states)
-        scale[[plant.idx_x, iv, io]] = 10.0
-        scale[plant.idx_z[0]] = 1e-3
-        atol = rtol * scale
-    tp = np.ascontiguousarray(road_tyre, dtype=float)
-    pp = plant.pack()
-    count = [0]
-    mb = [float(torque)]
-
-    def f_free(t: float, x: np.ndarray) -> np.ndarray:
-        count[0] += 1
-        if compiled_rhs:
-            return _qc_rhs_compiled(pp, x, mb[0], 0.0, tp)
-        return plant.rhs(t, x, mb[0], tp)
-
-    def f_locked(t: float, x: np.ndarray) -> np.ndarray:
-        count[0] += 1
-        if compiled_rhs:
-            return _qc_rhs_compiled(pp, x, mb[0], 1.0, tp)
-        return plant.rhs(t, x, mb[0], tp, locked=[True])
-
-    def ev_stop(t: float, x: np.ndarray) -> float:
-        return x[iv] - v_stop
-
-    def ev_lock(t: float, x: np.ndarray) -> float:
-        return x[io]
-
-    def ev_release(t: float, x: np.ndarray) -> float:
-        return plant.wheel_torque(x, tp)[0] - mb[0]
-
-    for ev, direction in ((ev_stop, -1), (ev_lock, -1), (ev_release, 1)):
-        ev.terminal = True  # type: ignore[attr-defined]
-        ev.direction = direction  # type: ignore[attr-defined]
-
     x = plant.initial_state(v0)
     t, locked = 0.0, False
     pieces: list[Any] = []
@@ -155,15 +201,15 @@ def reference_stop(plant: Plant, road_tyre: np.ndarray, torque: float, v0: float
     while t < t_max and math.isnan(t_stop):
         t_end = min(t + dt_control, t_max) if controller is not None else t_max
         if controller is not None:
-            ax = float((f_locked if locked else f_free)(t, x)[iv])
+            ax = float((m.f_locked if locked else m.f_free)(t, x)[iv])
             meas = Measurement(t=t, vx=float(x[iv]), ax=ax, omega=np.array([x[io]]))
-            mb[0] = min(max(float(controller.step(meas, request)[0]), 0.0), controller.env.torque_max)
-            if locked and ev_release(t, x) > 0.0:
+            m.mb[0] = min(max(float(controller.step(meas, request)[0]), 0.0), controller.env.torque_max)
+            if locked and m.ev_release(t, x) > 0.0:
                 locked = False
         while t < t_end:
-            f = f_locked if locked else f_free
+            f = m.f_locked if locked else m.f_free
             sol = solve_ivp(f, (t, t_end), x, method=method, rtol=rtol, atol=atol,
-                            events=[ev_stop, ev_release if locked else ev_lock], dense_output=True)
+                            events=[m.ev_stop, m.ev_release if locked else m.ev_lock], dense_output=True)
             pieces.append((sol.t[0], sol.t[-1], sol.sol))
             if sol.status != 1:
                 t, x = float(sol.t[-1]), sol.y[:, -1]
@@ -178,6 +224,11 @@ def reference_stop(plant: Plant, road_tyre: np.ndarray, torque: float, v0: float
             locked = not locked
         if sol.status == -1:  # pragma: no cover - solver failure
             break
+    return t_stop, x, t_lock, pieces
+
+
+def _dense(plant: Plant, pieces: list[Any]) -> Callable[[Any], np.ndarray]:
+    """The dense solution ``x(t)`` over the run, from the pieces of :func:`_integrate`."""
 
     def dense(tq: Any) -> np.ndarray:
         tq = np.atleast_1d(np.asarray(tq, dtype=float))
@@ -187,7 +238,7 @@ def reference_stop(plant: Plant, road_tyre: np.ndarray, torque: float, v0: float
             out[:, i] = s(min(max(ti, a), b))
         return out
 
-    return ReferenceStop(t_stop=t_stop, x_stop=np.asarray(x), t_lock=t_lock, sol=dense, n_rhs=count[0])
+    return dense
 
 
 def default_bench_controller() -> str:
@@ -299,6 +350,37 @@ def _bench_case() -> tuple[QuarterCar, Road, SimParams, ActuatorParams]:
     return plant, Road.uniform(LUGRE_SET_B), SimParams(), ActuatorParams()
 
 
+@dataclass(frozen=True)
+class _Case:
+    """The bench case of :func:`_bench_case` with the ``full`` controller, request and sensors."""
+
+    plant: QuarterCar
+    road: Road
+    sim: SimParams
+    act: ActuatorParams
+    ctrl: Controller
+    req: RequestParams
+    sens: SensorParams
+    v0: float = 100.0 / 3.6
+
+    @classmethod
+    def build(cls) -> _Case:
+        from flatbrake.control.registry import make_controller
+        from flatbrake.sim.simulator import controller_env
+
+        plant, road, sim, act = _bench_case()
+        ctrl = make_controller("full", {}, controller_env(plant, sim, act))
+        return cls(plant, road, sim, act, ctrl, RequestParams(), SensorParams())
+
+    def simulate(self, sim: SimParams | None = None, **kw: Any) -> SimulationResult:
+        """One complete ``simulate`` call of the case (``sim`` replaces the case's settings)."""
+        from flatbrake.sim.simulator import simulate
+
+        return simulate(self.plant, self.ctrl, v0=self.v0, request=self.req,
+                        sim=self.sim if sim is None else sim,
+                        actuator=self.act, sensors=self.sens, road=self.road, **kw)
+
+
 def run_bench(quick: bool = False, controller: str | None = None) -> dict[str, Any]:
     """Measure the simulator; see the module docstring for the keys.
 
@@ -311,60 +393,107 @@ def run_bench(quick: bool = False, controller: str | None = None) -> dict[str, A
         Controller whose compiled step ``controller_step_us`` times; default
         :func:`default_bench_controller`.
     """
-    from flatbrake.control.registry import kind_tag, make_controller
-    from flatbrake.sim import _kernels as K
-    from flatbrake.sim.simulator import _Run, controller_env, simulate
-
     reps = 2 if quick else 7
-    v0 = 100.0 / 3.6
-    plant, road, sim, act = _bench_case()
-    env = controller_env(plant, sim, act)
-    ctrl = make_controller("full", {}, env)
-    req, sens = RequestParams(), SensorParams()
-
+    case = _Case.build()
     t0 = time.perf_counter()
-    res = simulate(plant, ctrl, v0=v0, request=req, sim=sim, actuator=act, sensors=sens, road=road)
+    res = case.simulate()
     first_call = time.perf_counter() - t0
+    kernel = _kernel_section(case, reps)
+    simulate_time = _simulate_section(case, reps)
+    python = _python_loop_section(case, quick)
+    ivp = _solve_ivp_section(case, res, simulate_time["simulate_time_s"], quick)
+    case.ctrl.reset()
+    ice = _ice_section(case, reps, kernel)
+    ctl = _controller_section(controller, quick)
+    compile_s = {} if quick else _compile_times()
+    steps, best_kernel = kernel["plant_steps"], kernel["kernel_time_s"]
+    best_sim = simulate_time["simulate_time_s"]
+    n_sub = round(case.sim.dt_control / case.sim.dt_plant)
+    return {
+        "plant_steps_per_s": steps / best_kernel,
+        "controller_steps_per_s": steps / n_sub / best_kernel,
+        "speedup_vs_solve_ivp": ivp["solve_ivp_time_s"] / best_sim,
+        "runs_per_min": 60.0 / best_sim,
+        "controller_step_us": ctl["controller_step_us_by_controller"][ctl["controller"]],
+        "details": {
+            "case": "quarter car, lumped LuGre set B, full braking (locks), 100 km/h, dt 1e-4/1e-3 s",
+            **kernel,
+            **simulate_time,
+            "first_call_s": first_call,
+            **compile_s,
+            **python,
+            **ivp,
+            **ice,
+            **ctl,
+            "repetitions": reps,
+        },
+    }
 
-    best_kernel = math.inf
-    steps = 0
+
+def _time_kernel(case: _Case, sim: SimParams, road: Road, reps: int) -> tuple[float, np.ndarray]:
+    """Best wall time of the compiled closed loop alone over ``reps`` runs, and the last run's clock."""
+    from flatbrake.control.registry import kind_tag
+    from flatbrake.sim.simulator import _Run
+
+    best = math.inf
+    clock = np.zeros(0, np.int64)
     for _ in range(reps):
-        run = _Run(plant, 1, v0, req, sim, act, sens, road)
-        cc = ctrl.compiled()
+        run = _Run(case.plant, 1, case.v0, case.req, sim, case.act, case.sens, road)
+        cc = case.ctrl.compiled()
         t0 = time.perf_counter()
-        K.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cc.params, cc.state0.copy(), 10**9)
-        best_kernel = min(best_kernel, time.perf_counter() - t0)
-        steps = int(run.state.clock[K.Clock.STEP])
-    n_sub = round(sim.dt_control / sim.dt_plant)
+        _kernels.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cc.params, cc.state0.copy(),
+                              10**9)
+        best = min(best, time.perf_counter() - t0)
+        clock = run.state.clock
+    return best, clock
 
+
+def _kernel_section(case: _Case, reps: int) -> dict[str, Any]:
+    """The compiled loop of the case: plant steps and the kernel's wall time."""
+    best, clock = _time_kernel(case, case.sim, case.road, reps)
+    return {"plant_steps": int(clock[_kernels.Clock.STEP]), "kernel_time_s": best}
+
+
+def _simulate_section(case: _Case, reps: int) -> dict[str, Any]:
+    """Complete ``simulate`` calls of the case (setup and result included)."""
     best_sim = math.inf
     for _ in range(reps):
         t0 = time.perf_counter()
-        simulate(plant, ctrl, v0=v0, request=req, sim=sim, actuator=act, sensors=sens, road=road)
+        case.simulate()
         best_sim = min(best_sim, time.perf_counter() - t0)
+    return {"simulate_time_s": best_sim}
 
-    simulate(plant, ctrl, v0=v0, request=req, sim=sim.replace(t_max=0.01), actuator=act, sensors=sens,
-             road=road, compiled=False)  # load/compile the Python-path kernels outside the timing
+
+def _python_loop_section(case: _Case, quick: bool) -> dict[str, Any]:
+    """The Python loop (the controller's Python ``step`` per sample): controller samples per second."""
+    case.simulate(case.sim.replace(t_max=0.01), compiled=False)  # load/compile the Python-path kernels
     best_py = math.inf
     py_samples = 0
     for _ in range(1 if quick else 3):
         t0 = time.perf_counter()
-        r_py = simulate(plant, ctrl, v0=v0, request=req, sim=sim, actuator=act, sensors=sens, road=road,
-                        compiled=False)
+        r_py = case.simulate(compiled=False)
         best_py = min(best_py, time.perf_counter() - t0)
-        py_samples = math.ceil(r_py.t[-1] / sim.dt_control)
+        py_samples = math.ceil(r_py.t[-1] / case.sim.dt_control)
+    return {"python_controller_steps_per_s": py_samples / best_py}
 
-    # accuracy: tight Radau reference on the same model
-    tp = road.pack(plant.tyre, plant.normal_load[0]).table[0]
-    ref = reference_stop(plant, tp, act.torque_max, v0, v_stop=sim.v_stop, rtol=1e-11)
+
+def _nan_none(v: float) -> float | None:
+    return None if isinstance(v, float) and math.isnan(v) else v
+
+
+def _solve_ivp_section(case: _Case, res: SimulationResult, best_sim: float, quick: bool) -> dict[str, Any]:
+    """Accuracy against a tight Radau reference; the solve_ivp implementations at equal accuracy."""
+    plant, sim, act = case.plant, case.sim, case.act
+    tp = case.road.pack(plant.tyre, plant.normal_load[0]).table[0]
+    ref = reference_stop(plant, tp, act.torque_max, case.v0, v_stop=sim.v_stop, rtol=1e-11)
     d_ref = float(ref.x_stop[plant.idx_x])
     err_sim = abs(float(res.vehicle["x"][-1]) - d_ref)
 
     def ivp(rtol: float, *, sampled: bool, compiled_rhs: bool = True) -> tuple[ReferenceStop, float]:
         t0 = time.perf_counter()
-        r = reference_stop(plant, tp, act.torque_max, v0, v_stop=sim.v_stop, method="RK45", rtol=rtol,
-                           compiled_rhs=compiled_rhs, controller=ctrl if sampled else None,
-                           request=req.decel[-1], dt_control=sim.dt_control)
+        r = reference_stop(plant, tp, act.torque_max, case.v0, v_stop=sim.v_stop, method="RK45", rtol=rtol,
+                           compiled_rhs=compiled_rhs, controller=case.ctrl if sampled else None,
+                           request=case.req.decel[-1], dt_control=sim.dt_control)
         return r, time.perf_counter() - t0
 
     def loosest(target: float, sampled: bool) -> tuple[float, float, float, int]:
@@ -385,23 +514,51 @@ def run_bench(quick: bool = False, controller: str | None = None) -> dict[str, A
     mm = nan4 if quick else loosest(1e-3, sampled=True)
     ode_eq = nan4 if quick else loosest(err_sim, sampled=False)
     numpy_time = math.nan if quick else ivp(eq[0], sampled=True, compiled_rhs=False)[1]
-    ctrl.reset()
+    return {
+        "stopping_distance_m": float(res.vehicle["x"][-1]),
+        "radau_stopping_distance_m": d_ref,
+        "simulator_distance_error_m": err_sim,
+        "solve_ivp_method": "RK45, numba-compiled rhs, lock and stop as events; restarted every "
+                            "controller sample (python controller step, zero-order hold)",
+        "solve_ivp_rtol": eq[0],
+        "solve_ivp_distance_error_m": eq[1],
+        "solve_ivp_time_s": eq[2],
+        "solve_ivp_rhs_evals": eq[3],
+        "solve_ivp_1mm_rtol": _nan_none(mm[0]),
+        "solve_ivp_1mm_error_m": _nan_none(mm[1]),
+        "speedup_vs_solve_ivp_at_1mm": _nan_none(mm[2] / best_sim),
+        "solve_ivp_numpy_rhs_time_s": _nan_none(numpy_time),
+        "speedup_vs_solve_ivp_numpy_rhs": _nan_none(numpy_time / best_sim),
+        "ode_only_note": "constant torque integrated in one solve_ivp call (no controller sampling); "
+                         "possible only because the 'full' torque is constant",
+        "ode_only_rtol": _nan_none(ode_eq[0]),
+        "ode_only_error_m": _nan_none(ode_eq[1]),
+        "ode_only_time_s": _nan_none(ode_eq[2]),
+        "ode_only_rhs_evals": ode_eq[3],
+        "speedup_vs_ode_only_solve_ivp": _nan_none(ode_eq[2] / best_sim),
+    }
 
-    # low friction: the same stop on ice, first 5 s (locked wheel, |lambda| h up to 10.5)
+
+def _ice_section(case: _Case, reps: int, kernel: dict[str, Any]) -> dict[str, Any]:
+    """Low friction: the same stop on ice, first 5 s (locked wheel, |lambda| h up to 10.5)."""
     from flatbrake.tyre.surfaces import surface_params
 
-    ice_road, ice_sim = Road.uniform(surface_params("ice"), "ice"), sim.replace(t_max=5.0)
-    best_ice, ice_steps, ice_rk4, ice_max = math.inf, 0, 0, 0
-    for _ in range(reps):
-        run = _Run(plant, 1, v0, req, ice_sim, act, sens, ice_road)
-        cc = ctrl.compiled()
-        t0 = time.perf_counter()
-        K.run_compiled(run.model, run.state, run.rec, kind_tag(cc.kind), cc.params, cc.state0.copy(), 10**9)
-        best_ice = min(best_ice, time.perf_counter() - t0)
-        clock = run.state.clock
-        ice_steps, ice_rk4, ice_max = int(clock[K.Clock.STEP]), int(clock[K.Clock.RK4_STEPS]), \
-            int(clock[K.Clock.MAX_SUB])
+    ice_road, ice_sim = Road.uniform(surface_params("ice"), "ice"), case.sim.replace(t_max=5.0)
+    best_ice, clock = _time_kernel(case, ice_sim, ice_road, reps)
+    ice_steps, ice_rk4 = int(clock[_kernels.Clock.STEP]), int(clock[_kernels.Clock.RK4_STEPS])
+    ice_max = int(clock[_kernels.Clock.MAX_SUB])
+    case_cost = kernel["kernel_time_s"] / kernel["plant_steps"]
+    return {
+        "ice_case": "as the case, on ice (lumped LuGre fitted to Burckhardt ice), first 5 s",
+        "ice_plant_steps_per_s": ice_steps / best_ice,
+        "ice_rk4_steps_per_plant_step": ice_rk4 / ice_steps,
+        "ice_max_substeps": ice_max,
+        "ice_cost_per_plant_step_vs_case": (best_ice / ice_steps) / case_cost,
+    }
 
+
+def _controller_section(controller: str | None, quick: bool) -> dict[str, Any]:
+    """One compiled step of the named (or default) controller, and of every compiled one unless quick."""
     from flatbrake.control.base import ArrayController
     from flatbrake.control.registry import CONTROLLERS
 
@@ -409,55 +566,9 @@ def run_bench(quick: bool = False, controller: str | None = None) -> dict[str, A
     names = [chosen] if quick else [chosen, *(n for n, c in CONTROLLERS.items()
                                                if issubclass(c, ArrayController) and n != chosen)]
     step_us = {n: 1e6 * controller_step_time(n, reps=5 if quick else 20) for n in names}
-
-    def nan_none(v: float) -> float | None:
-        return None if isinstance(v, float) and math.isnan(v) else v
-
-    compile_s = {} if quick else _compile_times()
     return {
-        "plant_steps_per_s": steps / best_kernel,
-        "controller_steps_per_s": steps / n_sub / best_kernel,
-        "speedup_vs_solve_ivp": eq[2] / best_sim,
-        "runs_per_min": 60.0 / best_sim,
-        "controller_step_us": step_us[chosen],
-        "details": {
-            "case": "quarter car, lumped LuGre set B, full braking (locks), 100 km/h, dt 1e-4/1e-3 s",
-            "plant_steps": steps,
-            "kernel_time_s": best_kernel,
-            "simulate_time_s": best_sim,
-            "first_call_s": first_call,
-            **compile_s,
-            "python_controller_steps_per_s": py_samples / best_py,
-            "stopping_distance_m": float(res.vehicle["x"][-1]),
-            "radau_stopping_distance_m": d_ref,
-            "simulator_distance_error_m": err_sim,
-            "solve_ivp_method": "RK45, numba-compiled rhs, lock and stop as events; restarted every "
-                                "controller sample (python controller step, zero-order hold)",
-            "solve_ivp_rtol": eq[0],
-            "solve_ivp_distance_error_m": eq[1],
-            "solve_ivp_time_s": eq[2],
-            "solve_ivp_rhs_evals": eq[3],
-            "solve_ivp_1mm_rtol": nan_none(mm[0]),
-            "solve_ivp_1mm_error_m": nan_none(mm[1]),
-            "speedup_vs_solve_ivp_at_1mm": nan_none(mm[2] / best_sim),
-            "solve_ivp_numpy_rhs_time_s": nan_none(numpy_time),
-            "speedup_vs_solve_ivp_numpy_rhs": nan_none(numpy_time / best_sim),
-            "ode_only_note": "constant torque integrated in one solve_ivp call (no controller sampling); "
-                             "possible only because the 'full' torque is constant",
-            "ode_only_rtol": nan_none(ode_eq[0]),
-            "ode_only_error_m": nan_none(ode_eq[1]),
-            "ode_only_time_s": nan_none(ode_eq[2]),
-            "ode_only_rhs_evals": ode_eq[3],
-            "speedup_vs_ode_only_solve_ivp": nan_none(ode_eq[2] / best_sim),
-            "ice_case": "as the case, on ice (lumped LuGre fitted to Burckhardt ice), first 5 s",
-            "ice_plant_steps_per_s": ice_steps / best_ice,
-            "ice_rk4_steps_per_plant_step": ice_rk4 / ice_steps,
-            "ice_max_substeps": ice_max,
-            "ice_cost_per_plant_step_vs_case": (best_ice / ice_steps) / (best_kernel / steps),
-            "controller": chosen,
-            "controller_step_us_by_controller": step_us,
-            "controller_step_note": "one compiled step in a numba loop over a synthetic braking "
-                                    "measurement sequence (slip cycling 0.01-0.15), full pedal",
-            "repetitions": reps,
-        },
+        "controller": chosen,
+        "controller_step_us_by_controller": step_us,
+        "controller_step_note": "one compiled step in a numba loop over a synthetic braking "
+                                "measurement sequence (slip cycling 0.01-0.15), full pedal",
     }
