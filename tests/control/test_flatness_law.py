@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import ast
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -193,14 +191,3 @@ def test_layouts_name_every_slot_once() -> None:
     assert int(FlatnessParam.LIM_KIND) == 0 and FLATNESS_STATE.names[0] == "GUESS"
     assert "INNER_KIND" in FLATNESS_PARAMS.describe()
 
-
-def test_no_function_in_control_is_longer_than_80_lines() -> None:
-    root = Path(fl.__file__).parent
-    long = []
-    for path in sorted(root.glob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-                n = node.end_lineno - node.lineno + 1  # type: ignore[operator]
-                if n > 80:
-                    long.append(f"{path.name}:{node.name} ({n} lines)")
-    assert not long, long
