@@ -127,7 +127,7 @@ def test_plant_recipe_stops_as_the_page_says(sliding_mass: ModuleType) -> None:
 CONTROLLER_RECIPE = section(ARCHITECTURE, "6. Recipe: adding a controller")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="class")
 def pedal_map(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ModuleType]:
     (controller_file,) = python_blocks(CONTROLLER_RECIPE)
     module = import_block(controller_file, "pedal_map", tmp_path_factory.mktemp("recipe_controller"))
@@ -144,31 +144,59 @@ def pedal_map(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ModuleType]:
         sys.modules.pop("pedal_map", None)
 
 
-def test_controller_recipe_python_and_compiled_paths_agree(pedal_map: ModuleType) -> None:
-    assert CONTROLLERS["pedal-map"] is pedal_map.PedalMapController
-    runs = [run_scenario("comfort-dry", overrides=["controller.name=pedal-map", "sim.t_max=0.3"])]
-    ctrl = runs[0].meta["controller"]
-    assert runs[0].meta["compiled"] and ctrl == "pedal-map"
-    sc = apply_overrides(load_scenario("comfort-dry"), ["controller.name=pedal-map", "sim.t_max=0.3"])
-    setup = build_run(sc)
-    kw = dict(v0=sc.v0, request=sc.request, sim=sc.sim, actuator=sc.actuator, sensors=sc.sensors,
-              road=setup.road)
-    a = simulate(setup.plant, setup.controller, compiled=True, **kw)
-    b = simulate(setup.plant, setup.controller, compiled=False, **kw)
-    assert a.meta["compiled"] and not b.meta["compiled"]
-    np.testing.assert_array_equal(a.wheels["torque_request"], b.wheels["torque_request"])
-    np.testing.assert_array_equal(a.wheels["torque_request"], runs[0].wheels["torque_request"])
+class TestControllerRecipe:
+    """Registered for these tests only (the name ``pedal-map`` is the simulator page's too)."""
+
+    def test_python_and_compiled_paths_agree(self, pedal_map: ModuleType) -> None:
+        assert CONTROLLERS["pedal-map"] is pedal_map.PedalMapController
+        short = ["controller.name=pedal-map", "sim.t_max=0.3"]
+        by_name = run_scenario("comfort-dry", overrides=short)
+        assert by_name.meta["compiled"] and by_name.meta["controller"] == "pedal-map"
+        sc = apply_overrides(load_scenario("comfort-dry"), short)
+        setup = build_run(sc)
+        kw = dict(v0=sc.v0, request=sc.request, sim=sc.sim, actuator=sc.actuator, sensors=sc.sensors,
+                  road=setup.road)
+        a = simulate(setup.plant, setup.controller, compiled=True, **kw)
+        b = simulate(setup.plant, setup.controller, compiled=False, **kw)
+        assert a.meta["compiled"] and not b.meta["compiled"]
+        np.testing.assert_array_equal(a.wheels["torque_request"], b.wheels["torque_request"])
+        np.testing.assert_array_equal(a.wheels["torque_request"], by_name.wheels["torque_request"])
+
+    def test_stops_as_the_page_says(self, pedal_map: ModuleType) -> None:
+        distance, torque, gain, distance_gain = number(
+            r"stop in ([\d.]+) m, torque at most ([\d.]+) N m .*?compiled path; "
+            r"with `--set controller.params.gain=(\d+)` ([\d.]+) m", CONTROLLER_RECIPE)
+        res = run_scenario("comfort-dry", controller="pedal-map")
+        assert res.meta["compiled"] and res.stopped
+        assert res.vehicle["x"][-1] == pytest.approx(distance, abs=5e-3)
+        assert np.max(res.wheels["torque_request"]) == pytest.approx(torque, abs=0.05)
+        assert np.max(res.wheels["torque_request"]) == pytest.approx(124.0 * 0.3 * G, rel=1e-9)
+        other = run_scenario("comfort-dry", overrides=["controller.name=pedal-map",
+                                                       f"controller.params.gain={gain:g}"])
+        assert other.vehicle["x"][-1] == pytest.approx(distance_gain, abs=5e-3)
 
 
-def test_controller_recipe_stops_as_the_page_says(pedal_map: ModuleType) -> None:
-    distance, torque, gain, distance_gain = number(
-        r"stop in ([\d.]+) m, torque at most ([\d.]+) N m .*?compiled path; "
-        r"with `--set controller.params.gain=(\d+)` ([\d.]+) m", CONTROLLER_RECIPE)
-    res = run_scenario("comfort-dry", controller="pedal-map")
-    assert res.meta["compiled"] and res.stopped
-    assert res.vehicle["x"][-1] == pytest.approx(distance, abs=5e-3)
-    assert np.max(res.wheels["torque_request"]) == pytest.approx(torque, abs=0.05)
-    assert np.max(res.wheels["torque_request"]) == pytest.approx(124.0 * 0.3 * G, rel=1e-9)
-    other = run_scenario("comfort-dry", overrides=["controller.name=pedal-map",
-                                                   f"controller.params.gain={gain:g}"])
-    assert other.vehicle["x"][-1] == pytest.approx(distance_gain, abs=5e-3)
+# -- docs/simulator.md: the building blocks and the Python-path controller ---------------------------
+
+SIMULATOR = (DOCS / "simulator.md").read_text(encoding="utf-8")
+
+
+def test_simulator_page_imports_exist() -> None:
+    block = python_blocks(section(SIMULATOR, "Building blocks"))[0]
+    exec(compile(block, "simulator.md", "exec"), {})
+
+
+def test_simulator_page_python_controller_stops_as_the_page_says(tmp_path: Path) -> None:
+    blocks = [b for b in python_blocks(SIMULATOR) if "@register_controller" in b]
+    assert len(blocks) == 1, "simulator.md has no Python-path controller example"
+    cls = import_block(blocks[0], "python_pedal_map", tmp_path).PedalMap
+    try:
+        distance, torque = number(r'`run_scenario\("comfort-dry", controller="pedal-map"\)`.*?'
+                                  r"stops the car in ([\d.]+) m with at most ([\d.]+) N m", SIMULATOR)
+        res = run_scenario("comfort-dry", controller="pedal-map")
+        assert not res.meta["compiled"] and res.stopped
+        assert res.vehicle["x"][-1] == pytest.approx(distance, abs=5e-3)
+        assert np.max(res.wheels["torque_request"]) == pytest.approx(torque, abs=0.05)
+    finally:
+        CONTROLLERS.pop(cls.name, None)
+        sys.modules.pop("python_pedal_map", None)
