@@ -1,6 +1,7 @@
 """Simulator speed against the solve_ivp reference (pytest-benchmark).
 
-Run: ``pytest benchmarks/bench_simulator.py --benchmark-only -s``. Not part of the test
+Run: ``pytest -n 0 benchmarks/bench_simulator.py --benchmark-only -s`` (one process: timings
+from parallel workers would disturb each other). Not part of the test
 suite (no timed assertions); prints the ratios measured in the same run.
 """
 
