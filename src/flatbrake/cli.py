@@ -355,8 +355,9 @@ def _progress_bar(enabled: bool) -> Iterator[Any]:
                    "[default: the scenario's controller: flatness, the thesis controller, for the "
                    "built-in scenarios; bang-bang for the Simulink demo].")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a scenario value by dotted key, e.g. plant.mass=420, "
-                   "controller.params.torque=900 (repeatable; SI units, speeds in km/h where the key says).")
+              help="Override a scenario value by dotted key, e.g. plant.mass=420, or with "
+                   "--controller constant: controller.params.torque=900 (repeatable; applied after "
+                   "--controller; SI units, speeds in km/h where the key says).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),
               show_default=True, help="Directory for timeseries.csv, summary.json, plots.png.")
 @click.option("--no-plot", is_flag=True, help="Skip plots.png.")
@@ -369,14 +370,12 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     Writes OUT/timeseries.csv (SI units), OUT/summary.json (metrics, units in the key
     names) and OUT/plots.png; prints the summary.
     """
-    from flatbrake.experiments.run import load_scenario, run_scenario, with_controller
+    from flatbrake.experiments.run import load_scenario, run_scenario
     from flatbrake.experiments.summary import summary
     from flatbrake.report.run_files import write_outputs
     from flatbrake.report.tables import format_summary
 
-    sc = load_scenario(scenario, overrides=overrides)
-    if controller is not None:
-        sc = with_controller(sc, controller)
+    sc = load_scenario(scenario, overrides=overrides, controller=controller)
     with _progress_bar(not quiet) as progress:
         result = run_scenario(sc, progress=progress)
     metrics = summary(result, sc)

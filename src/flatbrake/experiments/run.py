@@ -68,12 +68,14 @@ def resolve_controller(scenario: Scenario) -> Scenario:
     return scenario if resolved == section else scenario.replace(controller=resolved)
 
 
-def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) -> Scenario:
+def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = (),
+                  controller: str | None = None) -> Scenario:
     """Load a scenario (:func:`flatbrake.io.scenario.load_scenario`) and resolve its controller.
 
     The built-in scenario or scenario file as the schema reads it, then
     :func:`resolve_controller`: the form the command line and :func:`flatbrake.load_scenario`
-    give.
+    give. ``controller`` (a registry name) replaces the file's controller, with its default
+    parameters, before the overrides: ``controller.params.*`` overrides are checked against it.
 
     Raises
     ------
@@ -81,12 +83,21 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) ->
         Everything the schema reports, and an unknown controller or controller parameter
         (prefixed by the file).
     """
-    sc = schema.load_scenario(name_or_path, overrides=overrides)
+    if controller is not None:
+        _check_controller_name(controller)
+    sc = schema.load_scenario(name_or_path, overrides=overrides, controller=controller)
     try:
         return resolve_controller(sc)
     except ScenarioError as exc:
         source = str(name_or_path)
         raise ScenarioError(f"{source}: {exc}") from None
+
+
+def _check_controller_name(name: str) -> None:
+    from flatbrake.control.registry import CONTROLLERS
+
+    if name not in CONTROLLERS:
+        raise ScenarioError(f"--controller {name!r} is not one of: {', '.join(CONTROLLERS)}")
 
 
 def scenario_toml(scenario: Scenario) -> str:

@@ -630,7 +630,7 @@ def _fill_rigid_ring(data: dict[str, Any], tyre: dict[str, Any]) -> None:
 # -- construction ----------------------------------------------------------------------
 def scenario_from_dict(
     data: Mapping[str, Any], *, base_dir: Path | str | None = None,
-    overrides: Iterable[str] = (), source: str = "",
+    overrides: Iterable[str] = (), source: str = "", controller: str | None = None,
 ) -> Scenario:
     """Validate a scenario mapping (e.g. parsed TOML) and build a :class:`Scenario`.
 
@@ -645,6 +645,11 @@ def scenario_from_dict(
         ``road.segments[1].surface=ice``), applied before validation.
     source : str
         Name shown in error messages (the file).
+    controller : str, optional
+        Another controller (a registry name) replacing the file's own, with no parameters
+        of its own, *before* the overrides, so that ``controller.params.*`` overrides are
+        given to it (``flatbrake simulate --controller NAME --set controller.params.K=V``).
+        The same name as the file's keeps the file's parameters.
 
     Raises
     ------
@@ -656,7 +661,7 @@ def scenario_from_dict(
     try:
         if not isinstance(data, Mapping):
             raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
-        raw = _prepare(dict(data), bdir)
+        raw = _prepare(_with_controller_name(dict(data), controller), bdir)
         raw = _prepare(apply_dict_overrides(raw, overrides), bdir, final=True)
         _check_required(raw)
         _check_finite(raw, "")
@@ -668,6 +673,14 @@ def scenario_from_dict(
         raise ScenarioError(where + msg) from None
     except ScenarioError as exc:
         raise ScenarioError(where + str(exc)) from None
+
+
+def _with_controller_name(data: dict[str, Any], name: str | None) -> dict[str, Any]:
+    """``data`` with controller ``name`` (its parameters empty) unless it already is that one."""
+    ctrl = data.get("controller")
+    if name is None or (isinstance(ctrl, Mapping) and ctrl.get("name") == name):
+        return data
+    return {**data, "controller": {"name": name, "params": {}}}
 
 
 def _scenario_dir() -> Path:
@@ -693,7 +706,8 @@ def list_scenarios() -> list[tuple[str, str]]:
     return out
 
 
-def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) -> Scenario:
+def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = (),
+                  controller: str | None = None) -> Scenario:
     """Load a built-in scenario by name, or a scenario file by path.
 
     Parameters
@@ -702,6 +716,8 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) ->
         A built-in name (see :func:`list_scenarios`) or a path to a ``.toml`` file.
     overrides : iterable of str
         ``KEY=VALUE`` overrides applied before validation (see :func:`scenario_from_dict`).
+    controller : str, optional
+        Controller replacing the file's own before the overrides (see :func:`scenario_from_dict`).
 
     Raises
     ------
@@ -719,7 +735,8 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) ->
         raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
-    return scenario_from_dict(data, base_dir=path.resolve().parent, overrides=overrides, source=str(path))
+    return scenario_from_dict(data, base_dir=path.resolve().parent, overrides=overrides, source=str(path),
+                              controller=controller)
 
 
 def apply_overrides(scenario: Scenario, overrides: Iterable[str]) -> Scenario:
