@@ -54,3 +54,32 @@ def test_controller_override_still_checked_against_the_controller(capsys: pytest
 
 
 # -- --set errors name the --set ---------------------------------------------------------
+@pytest.mark.parametrize("item", ["plant.mass=-3", "plant.masss=3", "controller.params.nosuch=1",
+                                  "road.segments[5].surface=ice"])
+def test_set_errors_name_the_set_option(capsys: pytest.CaptureFixture[str], tmp_path: Path,
+                                        item: str) -> None:
+    code, _, err = run(capsys, "simulate", "--set", item, "--out", str(tmp_path / "o"), "--quiet")
+    assert code == 2
+    line = error_line(err)
+    assert f"--set {item}" in line
+    assert ".toml" not in line
+
+
+def test_set_error_names_the_wrong_one_of_several(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "scenarios", "show", "emergency-dry", "--set", "plant.mass=420",
+                       "--set", "plant.radius=-1")
+    assert code == 2
+    line = error_line(err)
+    assert "--set plant.radius=-1" in line and "plant.mass" not in line
+
+
+def test_file_errors_still_name_the_file(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, text, _ = run(capsys, "scenarios", "show", "emergency-dry")
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace("mass = 400.0", "mass = -400.0", 1))
+    code, _, err = run(capsys, "scenarios", "show", str(path), "--set", "plant.radius=0.3")
+    assert code == 2
+    line = error_line(err)
+    assert "bad.toml" in line and "plant.mass" in line and "--set" not in line
+
+

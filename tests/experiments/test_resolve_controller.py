@@ -47,7 +47,9 @@ def test_changing_the_controller_fills_in_its_defaults() -> None:
 
 
 def test_unknown_controller_is_named_on_load_and_when_built() -> None:
-    with pytest.raises(ScenarioError, match=r"emergency-dry: controller\.name = 'abs' is not one of: .*full"):
+    # an error the override causes names the override (docs/scenarios.md, "Validation")
+    with pytest.raises(ScenarioError,
+                       match=r"^--set controller\.name=abs: controller\.name = 'abs' is not one of: .*full"):
         load_scenario("emergency-dry", overrides=["controller.name=abs"])
     raw = schema.load_scenario("emergency-dry", overrides=["controller.name=abs"])
     with pytest.raises(ScenarioError, match=r"controller\.name = 'abs' is not one of"):

@@ -22,6 +22,7 @@ from typing import Any
 from flatbrake.control.model import ControllerModelParams
 from flatbrake.errors import ParameterError, ScenarioError
 from flatbrake.io import scenario as schema
+from flatbrake.io.overrides import blame_overrides
 from flatbrake.io.scenario import (
     ControllerSection,
     Scenario,
@@ -85,12 +86,23 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = (),
     """
     if controller is not None:
         _check_controller_name(controller)
+    overrides = list(overrides)
     sc = schema.load_scenario(name_or_path, overrides=overrides, controller=controller)
     try:
         return resolve_controller(sc)
     except ScenarioError as exc:
-        source = str(name_or_path)
-        raise ScenarioError(f"{source}: {exc}") from None
+        if overrides and _resolves(name_or_path, controller):
+            raise ScenarioError(blame_overrides(overrides, str(exc))) from None
+        raise ScenarioError(f"{name_or_path}: {exc}") from None
+
+
+def _resolves(name_or_path: str | Path, controller: str | None) -> bool:
+    """Whether the scenario's controller resolves without overrides (an error with them is theirs)."""
+    try:
+        resolve_controller(schema.load_scenario(name_or_path, controller=controller))
+    except ScenarioError:
+        return False
+    return True
 
 
 def _check_controller_name(name: str) -> None:

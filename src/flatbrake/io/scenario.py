@@ -68,7 +68,7 @@ from pathlib import Path
 from typing import Any
 
 from flatbrake.errors import FlatbrakeError, ParameterError, ScenarioError
-from flatbrake.io.overrides import apply_dict_overrides, deepcopy_tree
+from flatbrake.io.overrides import apply_dict_overrides, blame_overrides, deepcopy_tree
 from flatbrake.io.toml_write import dumps
 from flatbrake.params import Params, choice, param, range_text
 from flatbrake.tyre.burckhardt import BURCKHARDT_SURFACES, BurckhardtParams, burckhardt_peak
@@ -658,6 +658,22 @@ def scenario_from_dict(
     """
     where = f"{source}: " if source else ""
     bdir = Path(base_dir) if base_dir is not None else None
+    overrides = list(overrides)
+    try:
+        return _build(data, bdir, overrides, controller)
+    except ScenarioError as exc:
+        msg = str(exc)
+        if msg.startswith("--set "):
+            raise ScenarioError(msg) from None
+        if overrides and _valid(data, bdir, controller):
+            raise ScenarioError(blame_overrides(overrides, msg)) from None
+        raise ScenarioError(where + msg) from None
+
+
+def _build(
+    data: Mapping[str, Any], bdir: Path | None, overrides: list[str], controller: str | None,
+) -> Scenario:
+    """:func:`scenario_from_dict` without the error's origin (file or ``--set``) named."""
     try:
         if not isinstance(data, Mapping):
             raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
@@ -670,9 +686,16 @@ def scenario_from_dict(
         msg = str(exc)
         if msg.startswith("scenario."):
             msg = msg[len("scenario."):]
-        raise ScenarioError(where + msg) from None
-    except ScenarioError as exc:
-        raise ScenarioError(where + str(exc)) from None
+        raise ScenarioError(msg) from None
+
+
+def _valid(data: Mapping[str, Any], bdir: Path | None, controller: str | None) -> bool:
+    """Whether the scenario validates without overrides (an error with them is theirs)."""
+    try:
+        _build(data, bdir, [], controller)
+    except ScenarioError:
+        return False
+    return True
 
 
 def _with_controller_name(data: dict[str, Any], name: str | None) -> dict[str, Any]:
