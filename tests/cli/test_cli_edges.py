@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import pandas as pd
@@ -82,4 +83,47 @@ def test_file_errors_still_name_the_file(capsys: pytest.CaptureFixture[str], tmp
     line = error_line(err)
     assert "bad.toml" in line and "plant.mass" in line and "--set" not in line
 
+
+# -- params_file and the lugre table -----------------------------------------------------
+def _fitted_file(tmp_path: Path) -> Path:
+    path = tmp_path / "fit.toml"
+    path.write_text("[tyre]\nmu_c = 0.5\nmu_s = 0.9\nv_s = 8.0\nsigma0 = 250.0\n")
+    return path
+
+
+def _scenario_with_params_file(tmp_path: Path, capsys: pytest.CaptureFixture[str], lugre: str) -> Path:
+    _fitted_file(tmp_path)
+    code, text, _ = run(capsys, "scenarios", "show", "emergency-dry")
+    assert code == 0
+    data = tomllib.loads(text)
+    head = text.split("[[tyre.surfaces]]")[0]
+    assert data["road"]["segments"][0]["surface"] == "dry"
+    tail = text.split("[[road.segments]]", 1)[1]
+    surface = f'[[tyre.surfaces]]\nname = "dry"\nparams_file = "fit.toml"\n[tyre.surfaces.lugre]\n{lugre}\n'
+    path = tmp_path / "sc.toml"
+    path.write_text(head + surface + "[[road.segments]]" + tail)
+    return path
+
+
+def test_show_prints_params_file_and_only_the_keys_that_differ(tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    path = _scenario_with_params_file(tmp_path, capsys, "mu_s = 1.1")
+    code, text, err = run(capsys, "scenarios", "show", str(path))
+    assert code == 0, err
+    surface = tomllib.loads(text)["tyre"]["surfaces"][0]
+    assert Path(surface["params_file"]).name == "fit.toml"
+    assert surface["lugre"] == {"mu_s": 1.1}
+    # the printed copy follows the file: a new fit changes it, the table key still wins
+    copy = tmp_path / "copy.toml"
+    copy.write_text(text)
+    (tmp_path / "fit.toml").write_text("[tyre]\nmu_c = 0.3\nmu_s = 0.6\n")
+    from flatbrake.experiments.run import load_scenario
+
+    lugre = load_scenario(copy).tyre.surfaces[0].lugre
+    assert lugre.mu_c == 0.3 and lugre.mu_s == 1.1
+
+
+def test_params_file_rule_is_documented() -> None:
+    text = (Path(__file__).parents[2] / "docs" / "scenarios.md").read_text()
+    assert "params_file" in text and "key by key" in text
 

@@ -34,7 +34,9 @@ starts from its *base* parameters (the ``params_file`` if given, else the built-
 of that name, else the LuGre defaults = set B) and its ``lugre`` table overrides single
 keys. Road surfaces that have no entry are taken from the built-in surfaces. When a
 scenario is written back (:func:`scenario_to_toml`) every surface used is written out in
-full, so the printed file is self-contained apart from file references.
+full, so the printed file is self-contained apart from file references; a surface with a
+``params_file`` is written as the file reference plus only the ``lugre`` keys that differ
+from the file's values.
 
 Empirical tyre kinds: ``burckhardt`` surfaces start from the Burckhardt coefficients of
 that name (:func:`flatbrake.tyre.burckhardt.burckhardt_surface`; other names must give
@@ -199,7 +201,8 @@ class SurfaceSpec(Params):
 
     name: str = field(default="dry", metadata={"doc": "surface name used by road.segments"})
     params_file: str = field(default="", metadata={
-        "doc": "fitted LuGre parameter TOML (relative to the scenario file); '' for none"})
+        "doc": "fitted LuGre parameter TOML (relative to the scenario file); '' for none; "
+               "the keys of the lugre table override the file's key by key"})
     lugre: LuGreParams = LUGRE_SET_B
     table: MuSlipTable = field(default_factory=MuSlipTable)
     burckhardt: BurckhardtParams = field(default_factory=BurckhardtParams)
@@ -786,7 +789,22 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     for entry in data["tyre"]["surfaces"]:
         for key in set(_SURFACE_FIELD.values()) - {used, "lugre"}:
             entry.pop(key, None)
+        if entry.get("params_file"):
+            entry["lugre"] = _differing_keys(entry["lugre"], entry["params_file"])
     return data
+
+
+def _differing_keys(lugre: dict[str, Any], params_file: str) -> dict[str, Any]:
+    """The keys of ``lugre`` whose values differ from those of ``params_file`` (all if unreadable).
+
+    A surface with a ``params_file`` is written as the file reference plus only the keys
+    its ``lugre`` table changes, so that the written scenario follows the file.
+    """
+    try:
+        base = _read_lugre_file(params_file, "params_file")
+    except FlatbrakeError:
+        return lugre
+    return {k: v for k, v in lugre.items() if base.get(k) != v}
 
 
 def _meta_text(meta: Mapping[str, Any]) -> str:
