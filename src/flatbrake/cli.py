@@ -61,6 +61,22 @@ def parse_assignments(items: Sequence[str], what: str = "--param") -> dict[str, 
     return out
 
 
+class FiniteRange(click.FloatRange):
+    """A float range that also refuses NaN and infinities (click's own range lets NaN through)."""
+
+    name = "float range"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{rv} is not a finite number in the range {self._describe_range()}.", param, ctx)
+        return rv
+
+
+#: positive finite numbers (loads, speeds)
+POSITIVE = FiniteRange(0.0, min_open=True)
+
+
 def _echo_table(rows: Sequence[tuple[str, Any]]) -> None:
     width = max((len(k) for k, _ in rows), default=0)
     for key, value in rows:
@@ -122,14 +138,14 @@ def _model_choice() -> click.Choice:
 @click.option("--surface", default=None, help="Named road surface (dry, wet, snow, ice, ...).")
 @click.option("--tir", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Magic Formula property file (.tir); default: the bundled sample.")
-@click.option("--fn", "fn", type=float, default=None, help="Normal load in N [default: quarter car m*g].")
-@click.option("--vx", "vx", type=float, default=20.0, show_default=True,
+@click.option("--fn", "fn", type=POSITIVE, default=None, help="Normal load in N [default: quarter car m*g].")
+@click.option("--vx", "vx", type=POSITIVE, default=20.0, show_default=True,
               help="Speed in m/s (speed-dependent models).")
-@click.option("--slip-max", type=click.FloatRange(0.0, 1.0, min_open=True), default=1.0, show_default=True,
+@click.option("--slip-max", type=FiniteRange(0.0, 1.0, min_open=True), default=1.0, show_default=True,
               help="Largest practical slip.")
 @click.option("--points", type=click.IntRange(2, 100000), default=201, show_default=True,
               help="Number of slip points.")
-@click.option("--slip-angle-deg", type=float, default=None,
+@click.option("--slip-angle-deg", type=FiniteRange(-90.0, 90.0, min_open=True, max_open=True), default=None,
               help="Slip angle in degrees: combined slip, adds lateral_force_n (brush model).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the curve as CSV (columns practical_slip,theoretical_slip,brake_force_n).")
@@ -203,11 +219,11 @@ def tyre_params(model: str, surface: str | None) -> None:
               help="Magic Formula property file (default: the bundled sample).")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="CSV of measured points: slip and force (N) or mu, optionally speed (m/s).")
-@click.option("--vx", "speeds", multiple=True, type=float,
+@click.option("--vx", "speeds", multiple=True, type=POSITIVE,
               help="Fit speed in m/s (repeatable) [default: 10, 20, 30].")
-@click.option("--fn", "fn", type=float, default=None,
+@click.option("--fn", "fn", type=POSITIVE, default=None,
               help="Normal load in N (MF load; converts CSV forces to mu).")
-@click.option("--max-rms", type=click.FloatRange(0.0, 1.0, min_open=True), default=None,
+@click.option("--max-rms", type=FiniteRange(0.0, 1.0, min_open=True), default=None,
               help="Refuse a fit whose RMS residual in mu exceeds this [default: 0.12].")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="TOML file with the fitted [tyre] table (usable by scenario files).")

@@ -127,3 +127,32 @@ def test_params_file_rule_is_documented() -> None:
     text = (Path(__file__).parents[2] / "docs" / "scenarios.md").read_text()
     assert "params_file" in text and "key by key" in text
 
+
+# -- numeric options of tyre fit / tyre curve ----------------------------------------------
+@pytest.mark.parametrize(
+    ("args", "option", "value"),
+    [
+        (["tyre", "fit", "--target", "burckhardt", "--fn", "-5"], "--fn", "-5"),
+        (["tyre", "fit", "--target", "burckhardt", "--fn", "nan"], "--fn", "nan"),
+        (["tyre", "fit", "--target", "burckhardt", "--vx", "-5"], "--vx", "-5"),
+        (["tyre", "fit", "--target", "burckhardt", "--vx", "inf"], "--vx", "inf"),
+        (["tyre", "fit", "--target", "burckhardt", "--max-rms", "nan"], "--max-rms", "nan"),
+        (["tyre", "curve", "--fn", "-5"], "--fn", "-5"),
+        (["tyre", "curve", "--fn", "inf"], "--fn", "inf"),
+        (["tyre", "curve", "--vx", "0"], "--vx", "0"),
+        (["tyre", "curve", "--vx", "nan"], "--vx", "nan"),
+        (["tyre", "curve", "--slip-max", "nan"], "--slip-max", "nan"),
+        (["tyre", "curve", "--model", "brush", "--slip-angle-deg", "100"], "--slip-angle-deg", "100"),
+        (["tyre", "curve", "--model", "brush", "--slip-angle-deg", "nan"], "--slip-angle-deg", "nan"),
+    ],
+)
+def test_tyre_numeric_options_name_option_value_and_range(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], option: str, value: str
+) -> None:
+    if args[1] == "fit":
+        args = [*args, "--out", str(tmp_path / "fit.toml")]
+    code, _, err = run(capsys, *args)
+    assert code == 2
+    line = error_line(err)
+    assert option in line and value in line and "range" in line
+    assert list(tmp_path.iterdir()) == []
