@@ -29,18 +29,43 @@ EXIT_USAGE = 2
 # --------------------------------------------------------------------------------------
 @contextmanager
 def atomic_path(target: Path) -> Iterator[Path]:
-    """Yield a temporary path next to ``target``; move it into place only on success."""
+    """Yield a temporary path next to ``target``; move it into place only on success.
+
+    The folder of ``target`` must exist (it is not created). An error of writing or moving
+    names ``target``, the file asked for, not the temporary file.
+    """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    if not target.parent.is_dir():
+        raise ParameterError(f"cannot write {target}: folder {target.parent} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise _write_error(target, exc) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
         os.replace(tmp_path, target)
+    except OSError as exc:
+        if exc.filename is not None and str(exc.filename) not in (str(tmp_path), str(target)):
+            raise  # not the writing of this file (e.g. reading an input)
+        raise _write_error(target, exc) from None
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def _write_error(target: Path, exc: OSError) -> OSError:
+    """``exc`` naming ``target`` (its strerror kept), for the one-line message."""
+    return type(exc)(exc.errno, exc.strerror or str(exc), str(target))
+
+
+def _existing_folder(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+    """Option callback of an output FILE: its folder must exist (refused before any work)."""
+    if value is not None and not Path(value).parent.is_dir():
+        raise click.BadParameter(f"folder {Path(value).parent} does not exist (it is not created)",
+                                 ctx=ctx, param=param)
+    return value
 
 
 def parse_assignments(items: Sequence[str], what: str = "--param") -> dict[str, float]:
@@ -148,9 +173,11 @@ def _model_choice() -> click.Choice:
 @click.option("--slip-angle-deg", type=FiniteRange(-90.0, 90.0, min_open=True, max_open=True), default=None,
               help="Slip angle in degrees: combined slip, adds lateral_force_n (brush model).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the curve as CSV (columns practical_slip,theoretical_slip,brake_force_n).")
+              callback=_existing_folder,
+              help="Write the curve as CSV (columns practical_slip,theoretical_slip,brake_force_n; "
+                   "its folder must exist).")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write a PNG plot of the curve.")
+              callback=_existing_folder, help="Write a PNG plot of the curve (its folder must exist).")
 def tyre_curve(model: str, params: tuple[str, ...], surface: str | None, tir: Path | None, fn: float | None,
                vx: float, slip_max: float, points: int, slip_angle_deg: float | None, out: Path | None,
                plot: Path | None) -> None:
@@ -226,7 +253,9 @@ def tyre_params(model: str, surface: str | None) -> None:
 @click.option("--max-rms", type=FiniteRange(0.0, 1.0, min_open=True), default=None,
               help="Refuse a fit whose RMS residual in mu exceeds this [default: 0.12].")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="TOML file with the fitted [tyre] table (usable by scenario files).")
+              callback=_existing_folder,
+              help="TOML file with the fitted [tyre] table (usable by scenario files; "
+                   "its folder must exist).")
 def tyre_fit(target: str, surface: str | None, tir: Path | None, csv_path: Path | None,
              speeds: tuple[float, ...], fn: float | None, max_rms: float | None, out: Path) -> None:
     """Fit lumped LuGre parameters to an empirical steady-state curve (thesis §2.5.5).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
@@ -156,3 +157,52 @@ def test_tyre_numeric_options_name_option_value_and_range(
     line = error_line(err)
     assert option in line and value in line and "range" in line
     assert list(tmp_path.iterdir()) == []
+
+
+# -- output file paths ---------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["tyre", "curve", "--points", "11", "--out"],
+        ["tyre", "curve", "--points", "11", "--plot"],
+        ["tyre", "fit", "--target", "burckhardt", "--out"],
+    ],
+)
+def test_missing_output_folder_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                          args: list[str]) -> None:
+    target = tmp_path / "no" / "such" / "x.csv"
+    code, text, err = run(capsys, *args, str(target))
+    assert code == 2
+    line = error_line(err)
+    assert str(target.parent) in line and "does not exist" in line
+    assert not (tmp_path / "no").exists()
+    assert "peak_mu" not in text and "residual" not in text  # refused before the work
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs a Linux /proc")
+def test_write_error_names_the_requested_file(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "tyre", "curve", "--points", "11", "--out", "/proc/x.csv")
+    assert code == 2
+    line = error_line(err)
+    assert "/proc/x.csv" in line and ".tmp" not in line
+
+
+def test_failed_move_names_the_requested_file(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+
+    import flatbrake.cli as cli_module
+
+    def full(src: str, dst: str) -> None:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(src), None, str(dst))
+
+    monkeypatch.setattr(cli_module.os, "replace", full)
+    target = tmp_path / "x.csv"
+    code, _, err = run(capsys, "tyre", "curve", "--points", "11", "--out", str(target))
+    monkeypatch.undo()
+    assert code == 2
+    line = error_line(err)
+    assert str(target) in line and ".tmp" not in line and "No space left" in line
+    assert list(tmp_path.iterdir()) == []
+
+
