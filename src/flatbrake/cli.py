@@ -123,6 +123,8 @@ class _Group(click.Group):
         except FlatbrakeError as exc:
             click.echo(f"flatbrake: error: {exc}", err=True)
             ctx.exit(EXIT_USAGE)
+        except BrokenPipeError:
+            raise  # the reader of standard output has gone: quiet, see main()
         except OSError as exc:
             click.echo(f"flatbrake: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
                        err=True)
@@ -540,8 +542,32 @@ def bench_cmd(as_json: bool, quick: bool, controller: str | None) -> None:
     _echo_table(rows)
 
 
+#: exit status when standard output is a closed pipe (``flatbrake ... | head``): 128 + SIGPIPE,
+#: as a shell reports for a command ended by that signal
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``flatbrake`` console script; returns the exit status."""
+    """Entry point of the ``flatbrake`` console script; returns the exit status.
+
+    A closed standard output (the reader of a pipe has quit, ``flatbrake ... | head``) ends
+    the command quietly with :data:`EXIT_BROKEN_PIPE`.
+    """
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the rest of the output goes nowhere, also the flush at interpreter exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):  # no real file descriptor (captured output)
+            pass
+        finally:
+            os.close(devnull)
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         rv = cli.main(args=list(argv) if argv is not None else None, prog_name="flatbrake",
                       standalone_mode=False)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -206,3 +208,16 @@ def test_failed_move_names_the_requested_file(tmp_path: Path, capsys: pytest.Cap
     assert list(tmp_path.iterdir()) == []
 
 
+# -- a closed pipe ----------------------------------------------------------------------------
+@pytest.mark.parametrize("args", [["scenarios", "show", "emergency-dry"], ["tyre", "params"]])
+def test_closed_pipe_exits_quietly(args: list[str]) -> None:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    code = "import sys; from flatbrake.cli import main; sys.exit(main())"
+    with subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, env=env) as proc:
+        assert proc.stdout is not None and proc.stderr is not None
+        proc.stdout.close()  # like `| head` that has already quit
+        err = proc.stderr.read().decode()
+        proc.wait(timeout=120)
+    assert err == ""
+    assert proc.returncode != 2
