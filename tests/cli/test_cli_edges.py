@@ -221,3 +221,13 @@ def test_closed_pipe_exits_quietly(args: list[str]) -> None:
         proc.wait(timeout=120)
     assert err == ""
     assert proc.returncode != 2
+
+
+# -- README -------------------------------------------------------------------------------------
+def test_readme_quickstart_says_venv_first_and_stays_two_commands() -> None:
+    text = (Path(__file__).parents[2] / "README.md").read_text()
+    section = text.split("## Quickstart", 1)[1].split("\n## ", 1)[0]
+    before, block = section.split("```bash", 1)
+    assert "PEP 668" in before and "venv" in before
+    commands = [line for line in block.split("```", 1)[0].splitlines() if line.strip()]
+    assert len(commands) == 2
