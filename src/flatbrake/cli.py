@@ -29,18 +29,43 @@ EXIT_USAGE = 2
 # --------------------------------------------------------------------------------------
 @contextmanager
 def atomic_path(target: Path) -> Iterator[Path]:
-    """Yield a temporary path next to ``target``; move it into place only on success."""
+    """Yield a temporary path next to ``target``; move it into place only on success.
+
+    The folder of ``target`` must exist (it is not created). An error of writing or moving
+    names ``target``, the file asked for, not the temporary file.
+    """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    if not target.parent.is_dir():
+        raise ParameterError(f"cannot write {target}: folder {target.parent} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise _write_error(target, exc) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
         os.replace(tmp_path, target)
+    except OSError as exc:
+        if exc.filename is not None and str(exc.filename) not in (str(tmp_path), str(target)):
+            raise  # not the writing of this file (e.g. reading an input)
+        raise _write_error(target, exc) from None
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def _write_error(target: Path, exc: OSError) -> OSError:
+    """``exc`` naming ``target`` (its strerror kept), for the one-line message."""
+    return type(exc)(exc.errno, exc.strerror or str(exc), str(target))
+
+
+def _existing_folder(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+    """Option callback of an output FILE: its folder must exist (refused before any work)."""
+    if value is not None and not Path(value).parent.is_dir():
+        raise click.BadParameter(f"folder {Path(value).parent} does not exist (it is not created)",
+                                 ctx=ctx, param=param)
+    return value
 
 
 def parse_assignments(items: Sequence[str], what: str = "--param") -> dict[str, float]:
@@ -59,6 +84,22 @@ def parse_assignments(items: Sequence[str], what: str = "--param") -> dict[str, 
             raise ParameterError(f"{what} {name}: value {value!r} is not finite")
         out[name] = number
     return out
+
+
+class FiniteRange(click.FloatRange):
+    """A float range that also refuses NaN and infinities (click's own range lets NaN through)."""
+
+    name = "float range"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{rv} is not a finite number in the range {self._describe_range()}.", param, ctx)
+        return rv
+
+
+#: positive finite numbers (loads, speeds)
+POSITIVE = FiniteRange(0.0, min_open=True)
 
 
 def _echo_table(rows: Sequence[tuple[str, Any]]) -> None:
@@ -82,6 +123,8 @@ class _Group(click.Group):
         except FlatbrakeError as exc:
             click.echo(f"flatbrake: error: {exc}", err=True)
             ctx.exit(EXIT_USAGE)
+        except BrokenPipeError:
+            raise  # the reader of standard output has gone: quiet, see main()
         except OSError as exc:
             click.echo(f"flatbrake: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "),
                        err=True)
@@ -122,19 +165,21 @@ def _model_choice() -> click.Choice:
 @click.option("--surface", default=None, help="Named road surface (dry, wet, snow, ice, ...).")
 @click.option("--tir", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Magic Formula property file (.tir); default: the bundled sample.")
-@click.option("--fn", "fn", type=float, default=None, help="Normal load in N [default: quarter car m*g].")
-@click.option("--vx", "vx", type=float, default=20.0, show_default=True,
+@click.option("--fn", "fn", type=POSITIVE, default=None, help="Normal load in N [default: quarter car m*g].")
+@click.option("--vx", "vx", type=POSITIVE, default=20.0, show_default=True,
               help="Speed in m/s (speed-dependent models).")
-@click.option("--slip-max", type=click.FloatRange(0.0, 1.0, min_open=True), default=1.0, show_default=True,
+@click.option("--slip-max", type=FiniteRange(0.0, 1.0, min_open=True), default=1.0, show_default=True,
               help="Largest practical slip.")
 @click.option("--points", type=click.IntRange(2, 100000), default=201, show_default=True,
               help="Number of slip points.")
-@click.option("--slip-angle-deg", type=float, default=None,
+@click.option("--slip-angle-deg", type=FiniteRange(-90.0, 90.0, min_open=True, max_open=True), default=None,
               help="Slip angle in degrees: combined slip, adds lateral_force_n (brush model).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the curve as CSV (columns practical_slip,theoretical_slip,brake_force_n).")
+              callback=_existing_folder,
+              help="Write the curve as CSV (columns practical_slip,theoretical_slip,brake_force_n; "
+                   "its folder must exist).")
 @click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write a PNG plot of the curve.")
+              callback=_existing_folder, help="Write a PNG plot of the curve (its folder must exist).")
 def tyre_curve(model: str, params: tuple[str, ...], surface: str | None, tir: Path | None, fn: float | None,
                vx: float, slip_max: float, points: int, slip_angle_deg: float | None, out: Path | None,
                plot: Path | None) -> None:
@@ -203,14 +248,16 @@ def tyre_params(model: str, surface: str | None) -> None:
               help="Magic Formula property file (default: the bundled sample).")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="CSV of measured points: slip and force (N) or mu, optionally speed (m/s).")
-@click.option("--vx", "speeds", multiple=True, type=float,
+@click.option("--vx", "speeds", multiple=True, type=POSITIVE,
               help="Fit speed in m/s (repeatable) [default: 10, 20, 30].")
-@click.option("--fn", "fn", type=float, default=None,
+@click.option("--fn", "fn", type=POSITIVE, default=None,
               help="Normal load in N (MF load; converts CSV forces to mu).")
-@click.option("--max-rms", type=click.FloatRange(0.0, 1.0, min_open=True), default=None,
+@click.option("--max-rms", type=FiniteRange(0.0, 1.0, min_open=True), default=None,
               help="Refuse a fit whose RMS residual in mu exceeds this [default: 0.12].")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="TOML file with the fitted [tyre] table (usable by scenario files).")
+              callback=_existing_folder,
+              help="TOML file with the fitted [tyre] table (usable by scenario files; "
+                   "its folder must exist).")
 def tyre_fit(target: str, surface: str | None, tir: Path | None, csv_path: Path | None,
              speeds: tuple[float, ...], fn: float | None, max_rms: float | None, out: Path) -> None:
     """Fit lumped LuGre parameters to an empirical steady-state curve (thesis §2.5.5).
@@ -355,8 +402,9 @@ def _progress_bar(enabled: bool) -> Iterator[Any]:
                    "[default: the scenario's controller: flatness, the thesis controller, for the "
                    "built-in scenarios; bang-bang for the Simulink demo].")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
-              help="Override a scenario value by dotted key, e.g. plant.mass=420, "
-                   "controller.params.torque=900 (repeatable; SI units, speeds in km/h where the key says).")
+              help="Override a scenario value by dotted key, e.g. plant.mass=420, or with "
+                   "--controller constant: controller.params.torque=900 (repeatable; applied after "
+                   "--controller; SI units, speeds in km/h where the key says).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),
               show_default=True, help="Directory for timeseries.csv, summary.json, plots.png.")
 @click.option("--no-plot", is_flag=True, help="Skip plots.png.")
@@ -369,14 +417,12 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     Writes OUT/timeseries.csv (SI units), OUT/summary.json (metrics, units in the key
     names) and OUT/plots.png; prints the summary.
     """
-    from flatbrake.experiments.run import load_scenario, run_scenario, with_controller
+    from flatbrake.experiments.run import load_scenario, run_scenario
     from flatbrake.experiments.summary import summary
     from flatbrake.report.run_files import write_outputs
     from flatbrake.report.tables import format_summary
 
-    sc = load_scenario(scenario, overrides=overrides)
-    if controller is not None:
-        sc = with_controller(sc, controller)
+    sc = load_scenario(scenario, overrides=overrides, controller=controller)
     with _progress_bar(not quiet) as progress:
         result = run_scenario(sc, progress=progress)
     metrics = summary(result, sc)
@@ -496,8 +542,32 @@ def bench_cmd(as_json: bool, quick: bool, controller: str | None) -> None:
     _echo_table(rows)
 
 
+#: exit status when standard output is a closed pipe (``flatbrake ... | head``): 128 + SIGPIPE,
+#: as a shell reports for a command ended by that signal
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``flatbrake`` console script; returns the exit status."""
+    """Entry point of the ``flatbrake`` console script; returns the exit status.
+
+    A closed standard output (the reader of a pipe has quit, ``flatbrake ... | head``) ends
+    the command quietly with :data:`EXIT_BROKEN_PIPE`.
+    """
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the rest of the output goes nowhere, also the flush at interpreter exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):  # no real file descriptor (captured output)
+            pass
+        finally:
+            os.close(devnull)
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         rv = cli.main(args=list(argv) if argv is not None else None, prog_name="flatbrake",
                       standalone_mode=False)

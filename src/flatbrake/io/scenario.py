@@ -34,7 +34,9 @@ starts from its *base* parameters (the ``params_file`` if given, else the built-
 of that name, else the LuGre defaults = set B) and its ``lugre`` table overrides single
 keys. Road surfaces that have no entry are taken from the built-in surfaces. When a
 scenario is written back (:func:`scenario_to_toml`) every surface used is written out in
-full, so the printed file is self-contained apart from file references.
+full, so the printed file is self-contained apart from file references; a surface with a
+``params_file`` is written as the file reference plus only the ``lugre`` keys that differ
+from the file's values.
 
 Empirical tyre kinds: ``burckhardt`` surfaces start from the Burckhardt coefficients of
 that name (:func:`flatbrake.tyre.burckhardt.burckhardt_surface`; other names must give
@@ -68,7 +70,7 @@ from pathlib import Path
 from typing import Any
 
 from flatbrake.errors import FlatbrakeError, ParameterError, ScenarioError
-from flatbrake.io.overrides import apply_dict_overrides, deepcopy_tree
+from flatbrake.io.overrides import apply_dict_overrides, blame_overrides, deepcopy_tree
 from flatbrake.io.toml_write import dumps
 from flatbrake.params import Params, choice, param, range_text
 from flatbrake.tyre.burckhardt import BURCKHARDT_SURFACES, BurckhardtParams, burckhardt_peak
@@ -199,7 +201,8 @@ class SurfaceSpec(Params):
 
     name: str = field(default="dry", metadata={"doc": "surface name used by road.segments"})
     params_file: str = field(default="", metadata={
-        "doc": "fitted LuGre parameter TOML (relative to the scenario file); '' for none"})
+        "doc": "fitted LuGre parameter TOML (relative to the scenario file); '' for none; "
+               "the keys of the lugre table override the file's key by key"})
     lugre: LuGreParams = LUGRE_SET_B
     table: MuSlipTable = field(default_factory=MuSlipTable)
     burckhardt: BurckhardtParams = field(default_factory=BurckhardtParams)
@@ -630,7 +633,7 @@ def _fill_rigid_ring(data: dict[str, Any], tyre: dict[str, Any]) -> None:
 # -- construction ----------------------------------------------------------------------
 def scenario_from_dict(
     data: Mapping[str, Any], *, base_dir: Path | str | None = None,
-    overrides: Iterable[str] = (), source: str = "",
+    overrides: Iterable[str] = (), source: str = "", controller: str | None = None,
 ) -> Scenario:
     """Validate a scenario mapping (e.g. parsed TOML) and build a :class:`Scenario`.
 
@@ -645,6 +648,11 @@ def scenario_from_dict(
         ``road.segments[1].surface=ice``), applied before validation.
     source : str
         Name shown in error messages (the file).
+    controller : str, optional
+        Another controller (a registry name) replacing the file's own, with no parameters
+        of its own, *before* the overrides, so that ``controller.params.*`` overrides are
+        given to it (``flatbrake simulate --controller NAME --set controller.params.K=V``).
+        The same name as the file's keeps the file's parameters.
 
     Raises
     ------
@@ -653,10 +661,26 @@ def scenario_from_dict(
     """
     where = f"{source}: " if source else ""
     bdir = Path(base_dir) if base_dir is not None else None
+    overrides = list(overrides)
+    try:
+        return _build(data, bdir, overrides, controller)
+    except ScenarioError as exc:
+        msg = str(exc)
+        if msg.startswith("--set "):
+            raise ScenarioError(msg) from None
+        if overrides and _valid(data, bdir, controller):
+            raise ScenarioError(blame_overrides(overrides, msg)) from None
+        raise ScenarioError(where + msg) from None
+
+
+def _build(
+    data: Mapping[str, Any], bdir: Path | None, overrides: list[str], controller: str | None,
+) -> Scenario:
+    """:func:`scenario_from_dict` without the error's origin (file or ``--set``) named."""
     try:
         if not isinstance(data, Mapping):
             raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
-        raw = _prepare(dict(data), bdir)
+        raw = _prepare(_with_controller_name(dict(data), controller), bdir)
         raw = _prepare(apply_dict_overrides(raw, overrides), bdir, final=True)
         _check_required(raw)
         _check_finite(raw, "")
@@ -665,9 +689,24 @@ def scenario_from_dict(
         msg = str(exc)
         if msg.startswith("scenario."):
             msg = msg[len("scenario."):]
-        raise ScenarioError(where + msg) from None
-    except ScenarioError as exc:
-        raise ScenarioError(where + str(exc)) from None
+        raise ScenarioError(msg) from None
+
+
+def _valid(data: Mapping[str, Any], bdir: Path | None, controller: str | None) -> bool:
+    """Whether the scenario validates without overrides (an error with them is theirs)."""
+    try:
+        _build(data, bdir, [], controller)
+    except ScenarioError:
+        return False
+    return True
+
+
+def _with_controller_name(data: dict[str, Any], name: str | None) -> dict[str, Any]:
+    """``data`` with controller ``name`` (its parameters empty) unless it already is that one."""
+    ctrl = data.get("controller")
+    if name is None or (isinstance(ctrl, Mapping) and ctrl.get("name") == name):
+        return data
+    return {**data, "controller": {"name": name, "params": {}}}
 
 
 def _scenario_dir() -> Path:
@@ -693,7 +732,8 @@ def list_scenarios() -> list[tuple[str, str]]:
     return out
 
 
-def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) -> Scenario:
+def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = (),
+                  controller: str | None = None) -> Scenario:
     """Load a built-in scenario by name, or a scenario file by path.
 
     Parameters
@@ -702,6 +742,8 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) ->
         A built-in name (see :func:`list_scenarios`) or a path to a ``.toml`` file.
     overrides : iterable of str
         ``KEY=VALUE`` overrides applied before validation (see :func:`scenario_from_dict`).
+    controller : str, optional
+        Controller replacing the file's own before the overrides (see :func:`scenario_from_dict`).
 
     Raises
     ------
@@ -719,7 +761,8 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = ()) ->
         raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
-    return scenario_from_dict(data, base_dir=path.resolve().parent, overrides=overrides, source=str(path))
+    return scenario_from_dict(data, base_dir=path.resolve().parent, overrides=overrides, source=str(path),
+                              controller=controller)
 
 
 def apply_overrides(scenario: Scenario, overrides: Iterable[str]) -> Scenario:
@@ -746,7 +789,22 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     for entry in data["tyre"]["surfaces"]:
         for key in set(_SURFACE_FIELD.values()) - {used, "lugre"}:
             entry.pop(key, None)
+        if entry.get("params_file"):
+            entry["lugre"] = _differing_keys(entry["lugre"], entry["params_file"])
     return data
+
+
+def _differing_keys(lugre: dict[str, Any], params_file: str) -> dict[str, Any]:
+    """The keys of ``lugre`` whose values differ from those of ``params_file`` (all if unreadable).
+
+    A surface with a ``params_file`` is written as the file reference plus only the keys
+    its ``lugre`` table changes, so that the written scenario follows the file.
+    """
+    try:
+        base = _read_lugre_file(params_file, "params_file")
+    except FlatbrakeError:
+        return lugre
+    return {k: v for k, v in lugre.items() if base.get(k) != v}
 
 
 def _meta_text(meta: Mapping[str, Any]) -> str:
