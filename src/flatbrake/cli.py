@@ -358,7 +358,7 @@ def _progress_bar(enabled: bool) -> Iterator[Any]:
               help="Override a scenario value by dotted key, e.g. plant.mass=420, "
                    "controller.params.torque=900 (repeatable; SI units, speeds in km/h where the key says).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("out"),
-              show_default=True, help="Directory for timeseries.csv, summary.json, plots.png.")
+              show_default=True, help="Directory for timeseries.csv, summary.json, plots.png, scenario.toml.")
 @click.option("--no-plot", is_flag=True, help="Skip plots.png.")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary table.")
 def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ...], out: Path,
@@ -367,11 +367,13 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
 
     Defaults: the dry-asphalt emergency stop from 100 km/h with the scenario's controller.
     Writes OUT/timeseries.csv (SI units), OUT/summary.json (metrics, units in the key
-    names) and OUT/plots.png; prints the summary.
+    names; under "run" the scenario, its hash, controller, overrides, version and date),
+    OUT/plots.png and OUT/scenario.toml (the resolved scenario: --scenario OUT/scenario.toml
+    replays the run); prints the summary, and a warning when the run did not stop.
     """
-    from flatbrake.experiments.run import load_scenario, run_scenario, with_controller
+    from flatbrake.experiments.run import load_scenario, run_scenario, scenario_toml, with_controller
     from flatbrake.experiments.summary import summary
-    from flatbrake.report.run_files import write_outputs
+    from flatbrake.report.run_files import RUN_KEY, run_metadata, write_outputs
     from flatbrake.report.tables import format_summary
 
     sc = load_scenario(scenario, overrides=overrides)
@@ -380,11 +382,23 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     with _progress_bar(not quiet) as progress:
         result = run_scenario(sc, progress=progress)
     metrics = summary(result, sc)
-    write_outputs(result, metrics, out, plots=not no_plot)
+    text = scenario_toml(sc)
+    meta = run_metadata(sc.name, text, sc.controller.name, overrides=overrides, source=scenario)
+    write_outputs(result, {**metrics, RUN_KEY: meta}, out, plots=not no_plot, scenario_toml=text)
     if not quiet:
         click.echo(f"scenario {sc.name}, controller {sc.controller.name}")
         click.echo(format_summary(metrics))
         click.echo(f"wrote {out}/")
+    if not metrics["stopped"]:
+        _warn_no_stop(result, sc.sim.t_max)
+
+
+def _warn_no_stop(result: Any, t_max: float) -> None:
+    """One line on standard error: the run hit the time-out before the car stopped."""
+    vx = result.vehicle["vx"]
+    speed = f" at {float(vx[-1]) * 3.6:.1f} km/h" if len(vx) else ""
+    click.echo(f"flatbrake: warning: no stop: the run reached sim.t_max = {t_max:g} s{speed} "
+               "(summary.json: stopped false, stop_reason t_max)", err=True)
 
 
 @cli.group("scenarios", cls=_Group, invoke_without_command=True)
@@ -427,7 +441,8 @@ def scenarios_show(name: str, overrides: tuple[str, ...]) -> None:
               help="Comma-separated controller names [default: every registered controller except none "
                    "and constant]. The ideal reference (d_ideal) is always shown.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("compare"),
-              show_default=True, help="Directory for results.csv, results.md, runs/, report.html.")
+              show_default=True, help="Directory for results.csv, results.md, meta.json, runs/, scenarios/, "
+              "report.html.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: number of CPUs].")
 @click.option("--quiet", is_flag=True, help="No progress bar and no table.")

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import stat
 import tomllib
 from pathlib import Path
 
@@ -32,7 +35,7 @@ def test_simulate_writes_documented_files(tmp_path: Path, capsys: pytest.Capture
     out = tmp_path / "run"
     code, text, err = run(capsys, "simulate", "--scenario", "r13h-adhesion-dry", "--out", str(out))
     assert code == 0, err
-    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "summary.json", "plots.png"}
+    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "summary.json", "plots.png", "scenario.toml"}
     frame = pd.read_csv(out / "timeseries.csv")
     assert list(frame.columns[: len(COLUMNS)]) == COLUMNS
     assert frame["vx"].iloc[0] == pytest.approx(50 / 3.6)
@@ -41,6 +44,68 @@ def test_simulate_writes_documented_files(tmp_path: Path, capsys: pytest.Capture
     assert set(KEYS) <= set(summary)
     assert summary["stopping_distance_m"] == pytest.approx(frame["x"].iloc[-1], abs=0.05)
     assert "stopping_distance_m" in text
+    assert summary["stopped"] is True and "no stop" not in err
+    run_meta = summary["run"]
+    assert run_meta["scenario"] == run_meta["scenario_source"] == "r13h-adhesion-dry"
+    assert run_meta["controller"] == "flatness" and run_meta["overrides"] == []
+    assert run_meta["scenario_sha256"] == hashlib.sha256((out / "scenario.toml").read_bytes()).hexdigest()
+    assert set(run_meta) == {"scenario", "scenario_source", "scenario_file", "scenario_sha256", "controller",
+                             "overrides", "flatbrake_version", "created_utc"}
+
+
+def test_scenario_toml_replays_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    code, _, err = run(capsys, "simulate", "--scenario", "r13h-adhesion-wet", "--set", "plant.mass=420",
+                       "--set", "initial_speed_kmh=40", "--out", str(a), "--quiet", "--no-plot")
+    assert code == 0, err
+    code, _, err = run(capsys, "simulate", "--scenario", str(a / "scenario.toml"), "--out", str(b), "--quiet",
+                       "--no-plot")
+    assert code == 0, err
+    first, again = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    meta_a, meta_b = first.pop("run"), again.pop("run")
+    assert first == again                                                  # identical metrics
+    assert (a / "timeseries.csv").read_bytes() == (b / "timeseries.csv").read_bytes()
+    assert (a / "scenario.toml").read_bytes() == (b / "scenario.toml").read_bytes()
+    assert meta_a["scenario_sha256"] == meta_b["scenario_sha256"]
+    assert meta_a["overrides"] == ["plant.mass=420", "initial_speed_kmh=40"] and meta_b["overrides"] == []
+    assert meta_b["scenario"] == "r13h-adhesion-wet" and meta_b["scenario_source"] == str(a / "scenario.toml")
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_run_without_stop_says_so(tmp_path: Path, capsys: pytest.CaptureFixture[str], quiet: bool) -> None:
+    out = tmp_path / "run"
+    code, text, err = run(capsys, "simulate", "--set", "sim.t_max=0.5", "--out", str(out), "--no-plot",
+                          *(["--quiet"] if quiet else []))
+    assert code == 0, err
+    lines = [ln for ln in err.splitlines() if "no stop" in ln]
+    assert len(lines) == 1 and "t_max = 0.5 s" in lines[0] and "km/h" in lines[0]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped"] is False and summary["stop_reason"] == "t_max"
+    assert summary["stopping_distance_m"] is None
+    if not quiet:
+        assert "stop_reason" in text and "t_max" in text
+
+
+def test_out_folder_holds_only_this_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    args = ("simulate", "--scenario", "r13h-adhesion-dry", "--set", "initial_speed_kmh=30", "--out", str(out),
+            "--quiet")
+    assert run(capsys, *args)[0] == 0
+    assert (out / "plots.png").exists()
+    (out / "mine.txt").write_text("keep me")
+    old = os.umask(0o022)
+    try:
+        assert run(capsys, *args, "--no-plot")[0] == 0
+        assert sorted(p.name for p in out.iterdir()) == ["mine.txt", "scenario.toml", "summary.json",
+                                                         "timeseries.csv"]
+        fresh = tmp_path / "fresh" / "run"
+        assert run(capsys, *args[:-3], "--out", str(fresh), "--quiet", "--no-plot")[0] == 0
+    finally:
+        os.umask(old)
+    assert (out / "mine.txt").read_text() == "keep me"
+    modes = {p: stat.S_IMODE(p.stat().st_mode) for p in (fresh.parent, fresh, *fresh.iterdir())}
+    assert modes[fresh.parent] == modes[fresh] == 0o755
+    assert {m for p, m in modes.items() if p.is_file()} == {0o644}
 
 
 def test_simulate_bad_override_exit_2_and_nothing_written(tmp_path: Path,
