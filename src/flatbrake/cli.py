@@ -450,7 +450,9 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
     """Run every controller on every scenario of a suite and write tables and an HTML report.
 
     Writes OUT/results.csv (one row per scenario x controller, every summary metric),
-    OUT/results.md (tables, best per scenario in bold), OUT/runs/SCENARIO/CONTROLLER.csv
+    OUT/results.md (tables, best per scenario in bold), OUT/meta.json (version, date, suite,
+    controllers, each run's scenario hash and outcome), OUT/scenarios/SCENARIO/CONTROLLER.toml
+    (each run's resolved scenario, for `simulate --scenario`), OUT/runs/SCENARIO/CONTROLLER.csv.gz
     (time series) and OUT/report.html (self-contained); prints the tables. A failed run
     is an error row (column `error`), not the end of the batch.
     """
@@ -463,10 +465,16 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
     write_comparison(runs, out)
     if not quiet:
         click.echo(results_markdown(runs))
-        click.echo(f"wrote {out}/ (results.csv, results.md, runs/, report.html)")
+        click.echo(f"wrote {out}/ (results.csv, results.md, meta.json, runs/, scenarios/, report.html)")
     if runs.errors:
         click.echo(f"flatbrake: warning: {len(runs.errors)} of {len(runs.outcomes)} runs failed; "
                    "see the error column of results.csv", err=True)
+    no_stop = [o for o in runs.outcomes if o.summary is not None and not o.summary.get("stopped", True)]
+    if no_stop:
+        pairs = ", ".join(f"{o.scenario} x {o.controller}" for o in no_stop[:5])
+        more = f" and {len(no_stop) - 5} more" if len(no_stop) > 5 else ""
+        click.echo(f"flatbrake: warning: {len(no_stop)} of {len(runs.outcomes)} runs did not stop before "
+                   f"sim.t_max ({pairs}{more}); stopped false, stop_reason t_max in results.csv", err=True)
 
 
 # --------------------------------------------------------------------------------------

@@ -237,7 +237,8 @@ def test_runs_beyond_the_physical_limit_are_flagged_not_ranked(tiny_suite: Suite
 
 def test_written_files(serial: Comparison, tmp_path: Path) -> None:
     out = write_comparison(serial, tmp_path / "cmp", report=False)
-    assert sorted(p.name for p in out.iterdir()) == ["results.csv", "results.md", "runs"]
+    assert sorted(p.name for p in out.iterdir()) == ["meta.json", "results.csv", "results.md", "runs",
+                                                     "scenarios"]
     with open(out / "results.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     keys = list(serial.outcomes[0].summary)
@@ -308,7 +309,8 @@ def test_output_is_atomic(serial: Comparison, tmp_path: Path, monkeypatch: pytes
     assert (keep / "notes.txt").read_text() == "mine"
     assert (keep / "results.csv").read_text().startswith("scenario,controller,")
     write_comparison(serial, keep, report=False)          # runs/ replaced again, no leftovers
-    assert sorted(p.name for p in keep.iterdir()) == ["notes.txt", "results.csv", "results.md", "runs"]
+    assert sorted(p.name for p in keep.iterdir()) == ["meta.json", "notes.txt", "results.csv", "results.md",
+                                                      "runs", "scenarios"]
 
 
 def test_bundle_csv_roundtrip(tmp_path: Path) -> None:
@@ -326,7 +328,8 @@ def test_cli_compare(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
                  "--out", str(out)])
     text, err = capsys.readouterr()
     assert code == 0, err
-    assert sorted(p.name for p in out.iterdir()) == ["report.html", "results.csv", "results.md", "runs"]
+    assert sorted(p.name for p in out.iterdir()) == ["meta.json", "report.html", "results.csv", "results.md",
+                                                     "runs", "scenarios"]
     assert "## r13h-adhesion-dry" in text and "| ideal |" in text
     code = main(["compare", "--controllers", "nope", "--out", str(tmp_path / "x")])
     assert code == 2
