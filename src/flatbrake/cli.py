@@ -32,7 +32,9 @@ def atomic_path(target: Path) -> Iterator[Path]:
     """Yield a temporary path next to ``target``; move it into place only on success.
 
     The folder of ``target`` must exist (it is not created). An error of writing or moving
-    names ``target``, the file asked for, not the temporary file.
+    names ``target``, the file asked for, not the temporary file. The file gets the
+    permissions a plain ``open()`` would give it (``0666`` less the umask), not the private
+    ``0600`` of a temporary file.
     """
     target = Path(target)
     if not target.parent.is_dir():
@@ -45,6 +47,7 @@ def atomic_path(target: Path) -> Iterator[Path]:
     tmp_path = Path(tmp)
     try:
         yield tmp_path
+        os.chmod(tmp_path, 0o666 & ~_umask())
         os.replace(tmp_path, target)
     except OSError as exc:
         if exc.filename is not None and str(exc.filename) not in (str(tmp_path), str(target)):
@@ -53,6 +56,13 @@ def atomic_path(target: Path) -> Iterator[Path]:
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def _umask() -> int:
+    """The process's file-creation mask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _write_error(target: Path, exc: OSError) -> OSError:

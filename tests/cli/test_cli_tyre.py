@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -103,3 +105,16 @@ def test_params_prints_toml(capsys: pytest.CaptureFixture[str]) -> None:
     assert code == 0, err
     data = tomllib.loads(text)
     assert data["tyre"]["sigma0"] == pytest.approx(LUGRE_SET_B.sigma0)
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o027])
+def test_written_file_follows_the_umask(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                        mask: int) -> None:
+    out = tmp_path / "curve.csv"
+    old = os.umask(mask)
+    try:
+        code, _, err = run(capsys, "tyre", "curve", "--model", "brush", "--points", "5", "--out", str(out))
+    finally:
+        os.umask(old)
+    assert code == 0, err
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~mask
