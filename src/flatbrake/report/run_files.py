@@ -17,15 +17,15 @@ OUTPUT_FILES = ("timeseries.csv", "summary.json", "plots.png")
 
 
 def _write_all(result: Any, summary: Mapping[str, Any], folder: Path, *, plots: bool) -> list[str]:
-    result.to_frame().to_csv(folder / "timeseries.csv")  # the time index is the first column, t
+    result.write_csv(folder / "timeseries.csv")  # t first; the bytes of to_frame().to_csv()
     # allow_nan=False: a NaN that slipped through fails here instead of writing invalid JSON
     text = json.dumps(dict(summary), indent=2, allow_nan=False)
     (folder / "summary.json").write_text(text + "\n", encoding="utf-8")
     names = ["timeseries.csv", "summary.json"]
     if plots:
-        from flatbrake.report.plots import plot_result
+        from flatbrake.report.plots import DPI, plot_result
 
-        plot_result(result).savefig(folder / "plots.png", dpi=120)
+        plot_result(result).savefig(folder / "plots.png", dpi=DPI)
         names.append("plots.png")
     return names
 

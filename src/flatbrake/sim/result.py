@@ -117,6 +117,13 @@ class SimulationResult:
         """
         import pandas as pd
 
+        cols, units = self.columns()
+        frame = pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
+        frame.attrs["units"] = units
+        return frame
+
+    def columns(self) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+        """The columns of :meth:`to_frame` (without ``t``) in order, and the units of ``t`` and of them."""
         cols: dict[str, np.ndarray] = {}
         units: dict[str, str] = {"t": "s"}
         names = self.wheel_names
@@ -147,6 +154,27 @@ class SimulationResult:
         for key, v in self.states.items():
             if key not in cols:
                 add(f"state_{key}", {f"state_{key}": v}, None)
-        frame = pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
-        frame.attrs["units"] = units
-        return frame
+        return cols, units
+
+    def write_csv(self, path: Any) -> None:
+        """Write every series as CSV, ``t`` first: the bytes of ``to_frame().to_csv(path)``.
+
+        Without pandas: the whole block is formatted at once by numpy, whose ``str`` of a
+        float64 is Python's shortest round-trip ``repr`` (what pandas writes); NaN is an
+        empty field as in pandas. The columns are float64 (the recorder's dtype); other
+        dtypes fall back to pandas.
+        """
+        cols, _ = self.columns()
+        names = ["t", *cols]
+        data = [np.asarray(self.t), *(np.asarray(c) for c in cols.values())]
+        if any(a.dtype != np.float64 or a.ndim != 1 for a in data) or any(
+                "," in k or '"' in k or "\n" in k for k in names):
+            self.to_frame().to_csv(path)
+            return
+        block = np.column_stack(data) if data[0].size else np.empty((0, len(data)))
+        text = block.astype(str)
+        text[np.isnan(block)] = ""
+        lines = [",".join(names)]
+        lines.extend(",".join(row) for row in text.tolist())
+        with open(path, "w", encoding="utf-8", newline="") as fh:
+            fh.write("\n".join(lines) + "\n")
