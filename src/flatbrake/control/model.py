@@ -43,7 +43,6 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from scipy.optimize import brentq
 
 from flatbrake.constants import G
 from flatbrake.errors import ParameterError
@@ -225,8 +224,7 @@ class ControllerModelParams(Params):
 @functools.lru_cache(maxsize=256)
 def _pack(model: ControllerModelParams) -> np.ndarray:
     t = model.tyre
-    w_h, h_max = _h_peak(t.mu_c, t.mu_s, t.alpha)
-    w_p, p_max = _p_peak(t.mu_c, t.mu_s, t.v_s, t.alpha)
+    w_h, h_max, w_p, p_max = _stribeck_peaks(t.mu_c, t.mu_s, t.v_s, t.alpha)
     mp = CONTROLLER_MODEL.pack(
         MASS=model.mass, INERTIA=model.inertia, RADIUS=model.radius, NORMAL_LOAD=model.normal_load,
         S0=model.s0, KAPPA=t.kappa, MU_C=t.mu_c, MU_S=t.mu_s, V_S=t.v_s, ALPHA=t.alpha, K_ACC=model.k_acc,
@@ -291,6 +289,24 @@ def log_peak_function_dw(w: float, mu_c: float, mu_s: float, alpha: float) -> fl
 # -- constants of the Stribeck law, computed once per model ----------------------------------
 
 
+def _stribeck_peaks(mu_c: float, mu_s: float, v_s: float, alpha: float) -> tuple[float, float, float, float]:
+    """``(w_H, H_max, w_P, P_max)`` of :func:`_h_peak` and :func:`_p_peak`, kept on disk.
+
+    Root finding needs scipy, whose import costs more than a whole run; the four numbers
+    depend only on the four arguments, so they are stored by :func:`flatbrake.disk_cache.remember`
+    (exactly: JSON floats round-trip) and scipy is imported only the first time.
+    """
+    def compute() -> dict[str, list[float]]:
+        return {"peaks": [*_h_peak(mu_c, mu_s, alpha), *_p_peak(mu_c, mu_s, v_s, alpha)]}
+
+    from flatbrake import disk_cache
+
+    peaks = disk_cache.remember("stribeck_peaks", (float(mu_c), float(mu_s), float(v_s), float(alpha)),
+                                compute)["peaks"]
+    w_h, h_max, w_p, p_max = (float(v) for v in peaks)
+    return w_h, h_max, w_p, p_max
+
+
 def _h_peak(mu_c: float, mu_s: float, alpha: float) -> tuple[float, float]:
     """``(w_H, H_max)``: the maximum of ``H(w)``.
 
@@ -306,6 +322,8 @@ def _h_peak(mu_c: float, mu_s: float, alpha: float) -> tuple[float, float]:
         e = math.exp(-w)
         d = mu_s - mu_c
         return 1.0 + alpha * (1.0 - w) + 2.0 * alpha * d * w * e / (mu_c + d * e)
+
+    from scipy.optimize import brentq
 
     hi = 2.0
     while q(hi) > 0.0:
@@ -326,6 +344,8 @@ def _p_peak(mu_c: float, mu_s: float, v_s: float, alpha: float) -> tuple[float, 
     """``(w_P, P_max)``: ``ln P`` is strictly concave, so its maximum is the zero of ``d ln P/dw``."""
     if mu_s == mu_c:
         return 0.0, 0.0
+    from scipy.optimize import brentq
+
     hi = 2.0 + 1.0 / alpha
     while log_peak_function_dw(hi, mu_c, mu_s, alpha) > 0.0:
         hi *= 2.0

@@ -28,9 +28,9 @@ from typing import Any
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import expm
 
 from flatbrake.control.flatness import FlatState
+from flatbrake.disk_cache import stored_expm
 from flatbrake.errors import ParameterError
 from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
@@ -212,7 +212,7 @@ class ShapingFilter:
         aug = np.zeros((m + 1, m + 1))
         aug[:m, :m] = self.a * h
         aug[:m, m] = self.b * h
-        e = expm(aug)
+        e = stored_expm(aug)
         return e[:m, :m], e[:m, m].copy()
 
     def _transition_cached(self, h: float) -> tuple[np.ndarray, np.ndarray]:

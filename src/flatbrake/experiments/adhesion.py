@@ -48,7 +48,7 @@ if TYPE_CHECKING:
 #: A plant's further parameter groups as a hashable tuple of ``(keyword, parameters)``.
 PlantGroups = tuple[tuple[str, "Params"], ...]
 
-__all__ = ["KmResult", "braking_rate_40_20", "k_m", "k_m_for", "z_al"]
+__all__ = ["KmResult", "braking_rate_40_20", "k_m", "k_m_for", "k_m_stored", "z_al"]
 
 #: Regulation constants (UN R13-H Annex 6 Appendix 2): speed drop over g, in s.
 Z_AL_CONSTANT = 0.849
@@ -224,8 +224,35 @@ def k_m_for(scenario: Scenario, result: Any | None = None) -> float:
     """
     surface = scenario.surface_map()[_surface_at_45(result, scenario)]
     params, groups = scenario.plant.plant_params()
-    res = k_m(scenario.plant.model, params, tuple(groups.items()), scenario.tyre.kind, surface,
-              dt_plant=scenario.sim.dt_plant, dt_control=scenario.sim.dt_control)
+    res = k_m_stored(scenario.plant.model, params, tuple(groups.items()), scenario.tyre.kind, surface,
+                     dt_plant=scenario.sim.dt_plant, dt_control=scenario.sim.dt_control)
     if not math.isfinite(res.k_m):
         raise ScenarioError("k_M sweep produced a non-finite braking rate")
     return res.k_m
+
+
+def k_m_stored(model: str, car: QuarterCarParams, groups: PlantGroups | None, tyre_kind: str,
+               surface: LuGreParams, *, dt_plant: float = 1e-4, dt_control: float = 1e-3) -> KmResult:
+    """:func:`k_m`, kept on disk between runs (:mod:`flatbrake.disk_cache`).
+
+    The key holds exactly the arguments of :func:`k_m` (plant name and parameters, its
+    further parameter groups, tyre kind, surface, time steps, the default ``rel_tol``) and
+    the code's fingerprint; a hit returns the stored :class:`KmResult`, field for field the
+    one the sweep computed.
+    """
+    from flatbrake import disk_cache
+
+    inputs = (model, car, tuple(groups or ()), tyre_kind, surface, float(dt_plant), float(dt_control))
+    key = disk_cache.entry_key("k_m", inputs)
+    hit = disk_cache.load("k_m", key)
+    if hit is not None:
+        try:
+            return KmResult(k_m=float(hit["k_m"]), torque=float(hit["torque"]),
+                            lock_torque=float(hit["lock_torque"]), runs=int(hit["runs"]))
+        except (KeyError, TypeError, ValueError):
+            pass
+    res = k_m(model, car, groups, tyre_kind, surface, dt_plant=dt_plant, dt_control=dt_control)
+    if all(math.isfinite(v) for v in (res.k_m, res.torque, res.lock_torque)):
+        disk_cache.store("k_m", key, {"k_m": res.k_m, "torque": res.torque, "lock_torque": res.lock_torque,
+                                      "runs": res.runs}, inputs)
+    return res

@@ -89,7 +89,8 @@ def plot_result(result: Any, *, title: str | None = None) -> Figure:
     # (panel, series, line style, colour, label) of every line, then thinned together
     lines: list[tuple[int, np.ndarray, str, str | None, str]] = [
         (0, np.asarray(result.vehicle["vx"], dtype=float), "-", "k", "vehicle speed $v_x$")]
-    lines += [(0, c, "-", None, label(r"wheel speed $r_e\Omega$", i)) for i, c in enumerate(wheel("wheel_speed"))]
+    speed_label = r"wheel speed $r_e\Omega$"
+    lines += [(0, c, "-", None, label(speed_label, i)) for i, c in enumerate(wheel("wheel_speed"))]
     lines += [(1, c, "-", None, label("practical slip", i)) for i, c in enumerate(wheel("slip"))]
     lines += [(2, c, "-", None, label("applied $M_b$", i)) for i, c in enumerate(wheel("brake_torque"))]
     if "torque_request" in result.wheels:

@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from flatbrake.errors import FitError, ParameterError, ScenarioError
 from flatbrake.params import Params, choice, param
@@ -504,6 +503,8 @@ def _fit_names(target: FitTarget, base: LuGreParams, opt: FitOptions) -> tuple[s
 def _best_of_starts(names: tuple[str, ...], fixed: dict[str, float], target: FitTarget, ratio0: float,
                     opt: FitOptions) -> Any:
     """``least_squares`` from every start of :func:`_starts`; the best converged solution."""
+    from scipy.optimize import least_squares  # only a fit needs scipy
+
     lo, hi = _bounds(names)
 
     def residual(x: np.ndarray) -> np.ndarray:
