@@ -60,15 +60,6 @@ def test_cache_off_and_unwritable_folder_compute(tmp_path: Path, monkeypatch: py
         assert disk_cache.remember("t", 1, lambda: {"v": 2}) == {"v": 2}
 
 
-def test_stored_expm_is_scipys(cache: Path) -> None:
-    from scipy.linalg import expm
-
-    a = np.array([[0.0, 1.0e-4], [-3.0, -0.02]])
-    np.testing.assert_array_equal(disk_cache.stored_expm(a), expm(a))
-    np.testing.assert_array_equal(disk_cache.stored_expm(a), expm(a))   # the stored copy
-    assert len(list((cache / "expm").iterdir())) == 1
-
-
 def test_k_m_hit_is_identical_and_a_changed_input_misses(cache: Path,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
     sc = load_scenario("emergency-dry")

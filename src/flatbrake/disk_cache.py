@@ -24,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cache_dir", "code_fingerprint", "entry_key", "load", "remember", "store", "stored_expm"]
+__all__ = ["cache_dir", "code_fingerprint", "entry_key", "load", "remember", "store"]
 
 #: Environment variable naming the cache folder (empty: no disk cache).
 ENV_VAR = "FLATBRAKE_CACHE_DIR"
@@ -114,23 +114,3 @@ def remember(kind: str, inputs: Any, compute: Callable[[], dict[str, Any]]) -> d
     store(kind, key, value, inputs)
     return value
 
-
-def stored_expm(a: Any) -> Any:
-    """``scipy.linalg.expm(a)`` of a small float matrix, kept with :func:`remember`.
-
-    The plant's and the controller's discretisations need a few fixed exponentials (actuator
-    dynamics, shaping filter); scipy's import costs more than a whole run, so the matrices
-    are stored, exactly (keyed by the bytes of ``a``; JSON floats round-trip), and scipy is
-    imported only on a miss.
-    """
-    import numpy as np
-
-    a = np.ascontiguousarray(a, dtype=np.float64)
-
-    def compute() -> dict[str, Any]:
-        from scipy.linalg import expm
-
-        return {"expm": expm(a).tolist()}
-
-    value = remember("expm", (a.shape, a.tobytes().hex()), compute)["expm"]
-    return np.array(value, dtype=np.float64).reshape(a.shape)

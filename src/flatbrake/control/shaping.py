@@ -28,9 +28,9 @@ from typing import Any
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import expm
 
 from flatbrake.control.flatness import FlatState
-from flatbrake.disk_cache import stored_expm
 from flatbrake.errors import ParameterError
 from flatbrake.layout import Layout, Slot
 from flatbrake.params import Params, param
@@ -179,10 +179,10 @@ class ShapingFilter:
             a[i, i] = -w
         a[n, n - 1] = -1.0
         self.a, self.b = a, b
-        self.ad, self.bd = self.transition(self.dt, store=True)
+        self.ad, self.bd = self.transition(self.dt)
         # flag at mid-sample: a torque held over [t_k, t_k + dt) computed there equals the
         # interval mean of the continuous torque to O(dt^2) (no half-sample lag of the ZOH)
-        self.ad_mid, self.bd_mid = self.transition(0.5 * self.dt, store=True)
+        self.ad_mid, self.bd_mid = self.transition(0.5 * self.dt)
         c = np.zeros((3, n + 1))
         for k in range(3):
             for i in range(k + 1):
@@ -203,23 +203,16 @@ class ShapingFilter:
         return SHAPING_FILTER.pack(N=self.n_states, tail=np.concatenate(
             [self.ad.ravel(), self.bd, self.ad_mid.ravel(), self.bd_mid, self.c.ravel()]))
 
-    def transition(self, h: float, *, store: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def transition(self, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact ``(Phi, Gamma)`` over time ``h`` with a constant request: ``x(h) = Phi x + Gamma r``.
 
-        From one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] h``;
-        ``store=True`` keeps it on disk (:func:`flatbrake.disk_cache.stored_expm`, the same
-        numbers), for the filter's own steps, which every run needs.
+        From one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] h``.
         """
         m = self.n_states
         aug = np.zeros((m + 1, m + 1))
         aug[:m, :m] = self.a * h
         aug[:m, m] = self.b * h
-        if store:
-            e = stored_expm(aug)
-        else:
-            from scipy.linalg import expm
-
-            e = expm(aug)
+        e = expm(aug)
         return e[:m, :m], e[:m, m].copy()
 
     def _transition_cached(self, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -32,7 +32,6 @@ import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import ArrayLike
 
-from flatbrake.disk_cache import stored_expm
 from flatbrake.errors import ParameterError
 from flatbrake.layout import Layout, Slot
 from flatbrake.vehicle.params import ActuatorParams
@@ -98,8 +97,9 @@ def pack_actuator(params: ActuatorParams, dt: float) -> np.ndarray:
 
 @functools.lru_cache(maxsize=64)
 def _pack(params: ActuatorParams, dt: float) -> np.ndarray:
-    # cached: scipy's expm costs milliseconds, as much as a whole simulated stop, and its
-    # import more than a run; stored_expm keeps the exponential on disk between runs
+    # cached: scipy's expm costs milliseconds, as much as a whole simulated stop
+    from scipy.linalg import expm
+
     v = ACT_PARAM.defaults()
     v[ActParam.KIND] = ACTUATOR_KINDS.index(params.kind)
     v[ActParam.N_DELAY] = delay_steps(params, dt)
@@ -111,7 +111,7 @@ def _pack(params: ActuatorParams, dt: float) -> np.ndarray:
     aug = np.zeros((3, 3))
     aug[0, 1] = 1.0
     aug[1, 0], aug[1, 1], aug[1, 2] = -wn * wn, -2.0 * ze * wn, wn * wn
-    e = stored_expm(aug * dt)
+    e = expm(aug * dt)
     v[ActParam.P11], v[ActParam.P12], v[ActParam.P21], v[ActParam.P22] = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
     v[ActParam.G1], v[ActParam.G2] = e[0, 2], e[1, 2]
     return v
