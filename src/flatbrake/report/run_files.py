@@ -74,7 +74,7 @@ def run_metadata(scenario: str, toml_text: str, controller: str, *, overrides: S
 
 def _write_all(result: Any, summary: Mapping[str, Any], folder: Path, *, plots: bool,
                scenario_toml: str | None) -> list[str]:
-    result.to_frame().to_csv(folder / "timeseries.csv")  # the time index is the first column, t
+    result.write_csv(folder / "timeseries.csv")  # t first; the bytes of to_frame().to_csv()
     # allow_nan=False: a NaN that slipped through fails here instead of writing invalid JSON
     text = json.dumps(dict(summary), indent=2, allow_nan=False)
     (folder / "summary.json").write_text(text + "\n", encoding="utf-8")
@@ -83,9 +83,9 @@ def _write_all(result: Any, summary: Mapping[str, Any], folder: Path, *, plots: 
         (folder / SCENARIO_FILE).write_text(scenario_toml, encoding="utf-8")
         names.append(SCENARIO_FILE)
     if plots:
-        from flatbrake.report.plots import plot_result
+        from flatbrake.report.plots import DPI, plot_result
 
-        plot_result(result).savefig(folder / "plots.png", dpi=120)
+        plot_result(result).savefig(folder / "plots.png", dpi=DPI)
         names.append("plots.png")
     return names
 
