@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import tempfile
 
 # the disk cache (flatbrake.disk_cache) of a test session is its own: never the user's
-os.environ["FLATBRAKE_CACHE_DIR"] = tempfile.mkdtemp(prefix="flatbrake-test-cache-")
+_CACHE = tempfile.mkdtemp(prefix="flatbrake-test-cache-")
+os.environ["FLATBRAKE_CACHE_DIR"] = _CACHE
+atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
