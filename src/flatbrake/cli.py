@@ -404,6 +404,30 @@ def _progress_bar(enabled: bool) -> Iterator[Any]:
         bar.close()
 
 
+#: The cold-cache compile time of one (plant, controller) kernel, measured on a 2-core machine
+#: (docs/simulator.md, "Compile time").
+COMPILE_TIME_HINT = "usually 10-30 s on 2 cores"
+
+
+@contextmanager
+def _announce_compile(plant: str, controller: str) -> Iterator[None]:
+    """The simulator's compile hook: one line on standard error before the compile, its time after."""
+    import time
+
+    click.echo(f"flatbrake: compiling the simulator for {plant} + {controller} "
+               f"(once; {COMPILE_TIME_HINT}) ...", err=True)
+    t0 = time.perf_counter()
+    yield
+    click.echo(f"flatbrake: ... done in {time.perf_counter() - t0:.1f} s", err=True)
+
+
+def _install_compile_notice() -> None:
+    """Say on standard error when a run has to compile its kernels first (see _announce_compile)."""
+    from flatbrake.sim.simulator import set_compile_hook
+
+    set_compile_hook(_announce_compile)
+
+
 @cli.command("simulate")
 @click.option("--scenario", "scenario", default=DEFAULT_SCENARIO, show_default=True, metavar="NAME|FILE",
               help="Built-in scenario name (see `flatbrake scenarios list`) or a scenario TOML file.")
@@ -435,6 +459,7 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     from flatbrake.report.tables import format_summary
 
     sc = load_scenario(scenario, overrides=overrides, controller=controller)
+    _install_compile_notice()
     with _progress_bar(not quiet) as progress:
         result = run_scenario(sc, progress=progress)
     metrics = summary(result, sc)
@@ -531,6 +556,64 @@ def compare_cmd(suite: str, controllers: str | None, out: Path, jobs: int | None
         more = f" and {len(no_stop) - 5} more" if len(no_stop) > 5 else ""
         click.echo(f"flatbrake: warning: {len(no_stop)} of {len(runs.outcomes)} runs did not stop before "
                    f"sim.t_max ({pairs}{more}); stopped false, stop_reason t_max in results.csv", err=True)
+
+
+# --------------------------------------------------------------------------------------
+# warmup
+# --------------------------------------------------------------------------------------
+def _name_list(value: str, known: Sequence[str], what: str) -> list[str]:
+    """``all`` or a comma-separated list of names out of ``known`` (a UsageError names the unknown one)."""
+    if value.strip() == "all":
+        return list(known)
+    names = [v.strip() for v in value.split(",") if v.strip()]
+    if not names:
+        raise click.UsageError(f"{what}: give a comma-separated list of names or all")
+    for name in names:
+        if name not in known:
+            raise click.UsageError(f"{what}: unknown name {name!r}; one of: {', '.join(known)}, all")
+    return names
+
+
+@cli.command("warmup")
+@click.option("--controllers", "controllers", default="all", show_default=True, metavar="A,B,...|all",
+              help="Comma-separated controller names, or all registered controllers.")
+@click.option("--plants", "plants", default="all", show_default=True, metavar="quarter-car,rigid-ring|all",
+              help="Comma-separated plant names, or all registered plants.")
+def warmup_cmd(controllers: str, plants: str) -> None:
+    """Compile the simulator's kernels ahead and cache them on disk, once per plant and controller.
+
+    A run compiles the kernel of its (plant, controller) pair the first time it is used
+    after an install or upgrade (usually 10-30 s on 2 cores); later runs load it from numba's disk cache.
+    Prints one line per pair with the time it took; quick when everything is cached.
+    """
+    import time
+
+    from flatbrake.control.registry import CONTROLLERS
+    from flatbrake.experiments.run import build_run, load_scenario
+    from flatbrake.sim.simulator import warm_up
+    from flatbrake.vehicle.registry import PLANTS
+
+    names = _name_list(controllers, list(CONTROLLERS), "--controllers")
+    plant_names = _name_list(plants, list(PLANTS), "--plants")
+    n_compiled = 0
+    t_all = time.perf_counter()
+    for plant in plant_names:
+        for name in names:
+            sc = load_scenario(DEFAULT_SCENARIO, overrides=[f"plant.model={plant}"], controller=name)
+            setup = build_run(sc)
+            click.echo(f"{plant} + {name}: ", nl=False)
+            t0 = time.perf_counter()
+            compiled = warm_up(setup.plant, setup.controller, v0=sc.v0, request=sc.request, sim=sc.sim,
+                               actuator=sc.actuator, sensors=sc.sensors, road=setup.road)
+            dt = time.perf_counter() - t0
+            n_compiled += compiled
+            click.echo(f"compiled in {dt:.1f} s" if compiled else f"cached ({dt:.2f} s)")
+    total = time.perf_counter() - t_all
+    if n_compiled:
+        click.echo(f"compiled {n_compiled} of {len(names) * len(plant_names)} in {total:.1f} s; "
+                   "cached on disk for later runs")
+    else:
+        click.echo(f"everything was cached already ({total:.1f} s)")
 
 
 # --------------------------------------------------------------------------------------

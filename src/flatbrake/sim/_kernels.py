@@ -80,6 +80,8 @@ __all__ = [
     "run_period",
     "seed_noise",
     "sense",
+    "signature_of",
+    "will_compile",
 ]
 
 #: Integer configuration of a run.
@@ -676,6 +678,38 @@ _CACHED = EntryPoints(sense, run_period, run_compiled)
 def entry_points(builtin: bool) -> EntryPoints:
     """The entry points for a run: cached ones if plant and controller are built in (``builtin``)."""
     return _CACHED if builtin else _UNCACHED
+
+
+# -- compile detection ----------------------------------------------------------------------
+def signature_of(dispatcher: Any, args: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The numba argument types a call ``dispatcher(*args)`` dispatches on (as numba types them)."""
+    return tuple(dispatcher.typeof_pyval(a) for a in args)
+
+
+def will_compile(dispatcher: Any, args: tuple[Any, ...]) -> bool:
+    """Whether calling ``dispatcher(*args)`` now would make numba compile.
+
+    False if that specialisation is already in memory (``dispatcher.overloads``, keyed by
+    the argument types) or if the on-disk cache holds machine code for it. The on-disk test
+    asks the cache what ``Dispatcher.compile`` asks it before compiling: numba looks the
+    key ``(argument types, target machine, hash of the function's bytecode)`` up in the
+    index file next to the cached code (``*.nbi``) and compiles when it is missing. Reading
+    that small index is cheap (no machine code is loaded), and the index is dropped by
+    numba when this file changed and by :func:`refresh_cache` when a dependency did. An
+    uncached dispatcher (the twins below) has no index: it compiles unless in memory.
+    A damaged data file behind a present index entry is not detected (numba then compiles).
+    """
+    sig = signature_of(dispatcher, args)
+    if sig in dispatcher.overloads:
+        return False
+    cache = getattr(dispatcher, "_cache", None)
+    try:
+        if not cache._enabled:
+            return True
+        key = cache._index_key(sig, dispatcher.targetctx.codegen())
+        return key not in cache._cache_file._load_index()
+    except (AttributeError, OSError, EOFError, ValueError, TypeError):
+        return True  # no on-disk cache (or an unreadable one): numba compiles
 
 
 # -- cache freshness ------------------------------------------------------------------------

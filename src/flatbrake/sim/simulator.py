@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
 import numpy as np
@@ -44,10 +45,30 @@ from flatbrake.vehicle.registry import PLANTS, is_builtin_plant, make_plant, pla
 from flatbrake.vehicle.road import Road
 from flatbrake.vehicle.tone_wheel import TONE_STATE, tone_wheel_start
 
-__all__ = ["controller_env", "make_plant", "simulate"]
+__all__ = ["CompileHook", "compile_kernels", "controller_env", "make_plant", "set_compile_hook", "simulate",
+           "warm_up"]
 
 #: Simulated time per kernel call when a progress callback is given (s).
 _PROGRESS_CHUNK = 0.25
+
+#: ``hook(plant_name, controller_name)`` -> a context manager around a kernel compile.
+CompileHook = Callable[[str, str], AbstractContextManager[Any]]
+_compile_hook: CompileHook | None = None
+
+
+def set_compile_hook(hook: CompileHook | None) -> CompileHook | None:
+    """Install ``hook`` (None: none), called when a run's kernels must be compiled; returns the previous one.
+
+    Before the first kernel call of a run, :func:`simulate` asks numba whether it has the
+    machine code of this (plant, controller kind) specialisation in memory or in its on-disk
+    cache (:func:`flatbrake.sim._kernels.will_compile`); if not, it compiles it inside
+    ``with hook(plant.name, controller.name):``, so a front end can say what it is doing and
+    how long it took. Compiled once, a specialisation is cached on disk (built-in plants and
+    controllers) and in memory: later runs do not call the hook.
+    """
+    global _compile_hook
+    previous, _compile_hook = _compile_hook, hook
+    return previous
 
 
 def controller_env(plant: Plant, sim: SimParams, actuator: ActuatorParams) -> ControllerEnv:
@@ -200,11 +221,52 @@ def simulate(
     # Only built-in plants and controllers go into the on-disk kernel cache (see _kernels).
     builtin = is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind))
     entry = K.entry_points(builtin)
+    compile_kernels(entry, run, cc, plant.name, controller.name)
     if cc is not None:
         _loop_compiled(entry, run, cc, sim, progress)
     else:
         _loop_python(entry, run, controller, plant.n_wheels, sim, progress)
     return _build_result(plant, controller, run, v0, sim, cc is not None, meta)
+
+
+def _kernel_calls(entry: K.EntryPoints, run: _Run, cc: CompiledController | None) -> list[tuple[Any, tuple]]:
+    """The (dispatcher, example arguments) of the kernels a run calls, typed as the loops pass them."""
+    if cc is None:
+        return [(entry.sense, (run.model, run.state)), (entry.run_period, (run.model, run.state, run.rec))]
+    cparams = np.ascontiguousarray(cc.params, dtype=float)
+    cstate = np.array(cc.state0, dtype=float)
+    return [(entry.run_compiled, (run.model, run.state, run.rec, kind_tag(cc.kind), cparams, cstate, 1))]
+
+
+def compile_kernels(entry: K.EntryPoints, run: _Run, cc: CompiledController | None, plant_name: str,
+                    controller_name: str) -> bool:
+    """Compile (or load from the disk cache) the kernels of a run ahead of its loop; True if numba compiled.
+
+    Only the specialisations numba does not have yet are compiled, inside the compile hook
+    (:func:`set_compile_hook`). Nothing runs: the state of ``run`` is untouched.
+    """
+    pending = [(d, a) for d, a in _kernel_calls(entry, run, cc) if K.will_compile(d, a)]
+    if not pending:
+        return False
+    hook = _compile_hook
+    with hook(plant_name, controller_name) if hook is not None else nullcontext():
+        for dispatcher, args in pending:
+            dispatcher.compile(K.signature_of(dispatcher, args))
+    return True
+
+
+def warm_up(plant: Plant, controller: Controller, *, v0: float, request: RequestParams, sim: SimParams,
+            actuator: ActuatorParams, sensors: SensorParams, road: Road) -> bool:
+    """Compile (and cache on disk) the kernels :func:`simulate` would use for these inputs, without running.
+
+    Returns True if numba compiled, False if everything was cached already.
+    """
+    _check_inputs(plant, controller, v0, request, sim, actuator, sensors, road)
+    controller.reset()
+    cc = controller.compiled()
+    run = _Run(plant, len(controller.output_names), float(v0), request, sim, actuator, sensors, road)
+    builtin = is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind))
+    return compile_kernels(K.entry_points(builtin), run, cc, plant.name, controller.name)
 
 
 def _loop_compiled(entry: K.EntryPoints, run: _Run, cc: CompiledController, sim: SimParams,
