@@ -108,8 +108,12 @@ class FiniteRange(click.FloatRange):
         return rv
 
 
-#: positive finite numbers (loads, speeds)
+#: positive finite numbers
 POSITIVE = FiniteRange(0.0, min_open=True)
+#: tyre normal loads in N: 1 N to 100 kN (ten tonnes on one tyre)
+LOAD = FiniteRange(1.0, 1e5)
+#: vehicle speeds in m/s: 0.1 m/s to 400 km/h (the top of the scenarios' initial_speed_kmh)
+SPEED = FiniteRange(0.1, 400.0 / 3.6)
 
 
 def _echo_table(rows: Sequence[tuple[str, Any]]) -> None:
@@ -175,8 +179,8 @@ def _model_choice() -> click.Choice:
 @click.option("--surface", default=None, help="Named road surface (dry, wet, snow, ice, ...).")
 @click.option("--tir", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Magic Formula property file (.tir); default: the bundled sample.")
-@click.option("--fn", "fn", type=POSITIVE, default=None, help="Normal load in N [default: quarter car m*g].")
-@click.option("--vx", "vx", type=POSITIVE, default=20.0, show_default=True,
+@click.option("--fn", "fn", type=LOAD, default=None, help="Normal load in N [default: quarter car m*g].")
+@click.option("--vx", "vx", type=SPEED, default=20.0, show_default=True,
               help="Speed in m/s (speed-dependent models).")
 @click.option("--slip-max", type=FiniteRange(0.0, 1.0, min_open=True), default=1.0, show_default=True,
               help="Largest practical slip.")
@@ -206,6 +210,10 @@ def tyre_curve(model: str, params: tuple[str, ...], surface: str | None, tir: Pa
     load = QuarterCarParams().normal_load if fn is None else fn
     alpha = None if slip_angle_deg is None else math.radians(slip_angle_deg)
     curve = steady_curve(model, p, np.linspace(0.0, slip_max, points), fn=load, vx=vx, slip_angle=alpha)
+    if not np.all(np.isfinite(curve.brake_force)):
+        given = " ".join(f"--param {item}" for item in params) or f"--model {model}"
+        raise ParameterError(f"{given}: the steady force is not finite on this curve "
+                             "(a parameter far outside its physical range)")
     i = int(np.argmax(curve.brake_force))
     _echo_table([
         ("model", model),
@@ -258,9 +266,9 @@ def tyre_params(model: str, surface: str | None) -> None:
               help="Magic Formula property file (default: the bundled sample).")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="CSV of measured points: slip and force (N) or mu, optionally speed (m/s).")
-@click.option("--vx", "speeds", multiple=True, type=POSITIVE,
+@click.option("--vx", "speeds", multiple=True, type=SPEED,
               help="Fit speed in m/s (repeatable) [default: 10, 20, 30].")
-@click.option("--fn", "fn", type=POSITIVE, default=None,
+@click.option("--fn", "fn", type=LOAD, default=None,
               help="Normal load in N (MF load; converts CSV forces to mu).")
 @click.option("--max-rms", type=FiniteRange(0.0, 1.0, min_open=True), default=None,
               help="Refuse a fit whose RMS residual in mu exceeds this [default: 0.12].")

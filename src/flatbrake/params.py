@@ -97,6 +97,20 @@ def _in_range(x: float, meta: Mapping[str, Any]) -> bool:
     return meta.get("hi_open") or x <= hi
 
 
+#: magnitudes a number may have where its range is open-ended: beyond them the model's
+#: arithmetic overflows or divides by (nearly) zero (an unbounded ``hi``; an open ``lo = 0``)
+MAX_MAGNITUDE = 1e12
+MIN_MAGNITUDE = 1e-12
+
+
+def _supported_magnitude(x: float, meta: Mapping[str, Any]) -> bool:
+    if meta.get("hi", _INF) == _INF and abs(x) > MAX_MAGNITUDE:
+        return False
+    if meta.get("lo", -_INF) == -_INF and abs(x) > MAX_MAGNITUDE:
+        return False
+    return not (meta.get("lo_open") and meta.get("lo") == 0.0 and 0.0 < abs(x) < MIN_MAGNITUDE)
+
+
 def _tuple_item(tp: Any) -> Any:
     args = typing.get_args(tp)
     return args[0] if args else Any
@@ -187,6 +201,11 @@ class Params:
         if not _in_range(float(value), meta):
             raise ParameterError(
                 f"{where} = {value!r}{unit_txt} is outside the allowed range {range_text(meta)}"
+            )
+        if not _supported_magnitude(float(value), meta):
+            raise ParameterError(
+                f"{where} = {value!r}{unit_txt} is outside the allowed range {range_text(meta)} "
+                f"with magnitudes in [{_fmt(MIN_MAGNITUDE)}, {_fmt(MAX_MAGNITUDE)}] on its open side"
             )
 
     def check(self) -> None:

@@ -471,7 +471,9 @@ def _check_finite(node: Any, path: str) -> None:
 
 
 def _resolve_path(text: Any, base_dir: Path | None, key: str) -> Any:
-    if not isinstance(text, str) or not text:
+    if not isinstance(text, str):
+        raise ScenarioError(f"{key} must be a file name (a string, '' for none), got {text!r}")
+    if not text:
         return text
     p = Path(text).expanduser()
     if not p.is_absolute():
@@ -761,6 +763,8 @@ def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = (),
         raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a TOML text file (byte {exc.start} is not UTF-8)") from None
     return scenario_from_dict(data, base_dir=path.resolve().parent, overrides=overrides, source=str(path),
                               controller=controller)
 
