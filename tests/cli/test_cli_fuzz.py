@@ -22,7 +22,9 @@ Bugs found (each now refused at the boundary; the failing input is an ``@example
   exit 0 (speeds are now 0.1 m/s to 400 km/h, and a non-finite curve is an error);
 - ``tyre fit --fn`` took any positive load: ``7.5e6`` or ``1.9e-183`` N failed deep in
   the fit with a message not naming ``--fn`` (loads are now 1 N to 100 kN), and
-  ``--vx 1e-308`` likewise.
+  ``--vx 1e-308`` likewise;
+- a Stribeck exponent ``alpha`` of some hundreds overflowed in ``|v/v_s|**alpha`` (numpy's
+  warning on standard error); it is now at most 20 (the fit's own bound is 5).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from flatbrake.cli import main
 
 settings.register_profile(
     "cli-fuzz",
-    max_examples=80,
+    max_examples=150,
     deadline=None,
     derandomize=bool(os.environ.get("CI")),
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
@@ -211,6 +213,7 @@ SET_ITEM = st.one_of(
 @example(item="tyre.surfaces[0].lugre.sigma0=1e308")
 @example(item="tyre.surfaces[0].params_file=nan")
 @example(item="plant.mass=1e308")
+@example(item="tyre.surfaces[0].lugre.alpha=564")
 def test_fuzz_set_item(item: str, tmp_path_factory: pytest.TempPathFactory,
                        capsys: pytest.CaptureFixture[str]) -> None:
     folder = tmp_path_factory.mktemp("set")
@@ -236,6 +239,7 @@ NUMBER = st.one_of(
        value=NUMBER, param=st.sampled_from(["mu_c", "sigma0", "v_s", "alpha", "kappa", "nosuch"]))
 @example(option="--vx", value="1e308", param="mu_c")
 @example(option="--param", value="1e308", param="sigma0")
+@example(option="--param", value="638", param="alpha")
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning",
                             "ignore:invalid value encountered:RuntimeWarning")
 def test_fuzz_tyre_curve(option: str, value: str, param: str, tmp_path_factory: pytest.TempPathFactory,

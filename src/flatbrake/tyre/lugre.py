@@ -83,7 +83,7 @@ class LuGreParams(Params):
     mu_c: float = param(0.8, unit="-", lo=0.0, lo_open=True, doc="Coulomb (sliding) friction coefficient")
     mu_s: float = param(1.55, unit="-", lo=0.0, lo_open=True, doc="static friction coefficient")
     v_s: float = param(6.57, unit="m/s", lo=0.0, lo_open=True, doc="Stribeck velocity")
-    alpha: float = param(0.5, unit="-", lo=0.0, lo_open=True, doc="Stribeck exponent")
+    alpha: float = param(0.5, unit="-", lo=0.0, lo_open=True, hi=20.0, doc="Stribeck exponent")
     kappa: float = param(4.0, unit="1/m", lo=0.0, doc="lumped convection coefficient (lumped model)")
     length: float = param(0.25, unit="m", lo=0.0, lo_open=True, doc="contact length L (distributed model)")
     stiffness: str = choice("load", ("load", "constant"),
