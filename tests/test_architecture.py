@@ -22,7 +22,8 @@ PACKAGE = "flatbrake"
 #: leaf writer usable from every layer; the package itself (``flatbrake/__init__.py``, the
 #: lazy public API) is the top.
 LAYERS: dict[str, int] = {
-    "errors": 0, "params": 0, "layout": 0, "constants": 0, "_version": 0, "disk_cache": 0, "io.toml_write": 0,
+    "errors": 0, "params": 0, "layout": 0, "constants": 0, "_version": 0, "disk_cache": 0, "registration": 0,
+    "io.toml_write": 0,
     "tyre": 1,
     "vehicle": 2,
     "control": 3,

@@ -26,6 +26,8 @@ from flatbrake.control.flatness_ff import FlatnessFFController
 from flatbrake.control.simple import ConstantController, FullController, NoBrakeController
 from flatbrake.control.slip_pi import SlipPIController
 from flatbrake.errors import ParameterError
+from flatbrake.registration import kernel_tag as kind_tag
+from flatbrake.registration import new_registry_name
 
 __all__ = ["COMPILED_STEPS", "CONTROLLERS", "compiled_step", "get_controller", "is_builtin_kind", "kind_tag",
            "make_controller", "register_controller", "step_by_tag"]
@@ -80,13 +82,7 @@ def register_controller(cls: type[Controller], name: str | None = None) -> type[
     ParameterError
         If the name or the kernel code is taken, or ``cls`` is not a controller.
     """
-    if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise ParameterError(f"register_controller: {cls!r} is not a Controller subclass")
-    key = name or getattr(cls, "name", None)
-    if not isinstance(key, str) or not key:
-        raise ParameterError(f"register_controller: {cls.__name__} has no registry name")
-    if key in CONTROLLERS:
-        raise ParameterError(f"controller name {key!r} is already registered ({CONTROLLERS[key].__name__})")
+    key = new_registry_name(cls, name, Controller, CONTROLLERS, "controller")
     if issubclass(cls, ArrayController):
         kind = int(cls.kind)
         if kind < 1 or kind in COMPILED_STEPS:
@@ -97,17 +93,6 @@ def register_controller(cls: type[Controller], name: str | None = None) -> type[
         COMPILED_STEPS[kind] = cls.step_fn
     CONTROLLERS[key] = cls
     return cls
-
-
-def kind_tag(kind: int) -> tuple[int, ...]:
-    """The kernel's compile-time token of a controller kind: a tuple of ``kind`` zeros.
-
-    Why a tuple: its length is part of its numba type, so the simulator kernel is
-    specialised (and cached) per controller and compiles only that controller's step;
-    one controller that does not compile cannot break the others, and compile time grows
-    with the controllers used, not with the registry.
-    """
-    return (0,) * int(kind)
 
 
 def compiled_step(kind: int, state: Any, params: Any, meas: Any, request: float, dt: float,

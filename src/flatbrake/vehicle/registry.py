@@ -22,6 +22,8 @@ from numba.extending import overload
 
 from flatbrake.errors import ParameterError
 from flatbrake.params import Params
+from flatbrake.registration import kernel_tag as plant_tag
+from flatbrake.registration import new_registry_name
 from flatbrake.vehicle.plant import Plant
 from flatbrake.vehicle.quarter_car import QuarterCar
 from flatbrake.vehicle.rigid_ring import RigidRingQuarterCar
@@ -81,13 +83,7 @@ def register_plant(cls: type[Plant], name: str | None = None) -> type[Plant]:
     ParameterError
         If the name or the kernel code is taken, or ``cls`` is not a complete plant.
     """
-    if not (isinstance(cls, type) and issubclass(cls, Plant)):
-        raise ParameterError(f"register_plant: {cls!r} is not a Plant subclass")
-    key = name or getattr(cls, "name", None)
-    if not isinstance(key, str) or not key:
-        raise ParameterError(f"register_plant: {cls.__name__} has no registry name")
-    if key in PLANTS:
-        raise ParameterError(f"plant name {key!r} is already registered ({PLANTS[key].__name__})")
+    key = new_registry_name(cls, name, Plant, PLANTS, "plant")
     _check_declaration(cls)
     kind = int(cls.__dict__.get("kind", 0))
     if kind == 0:
@@ -145,15 +141,6 @@ def make_plant(name: str, params: Params, tyre: TyreSpec, *, wheel_offset: float
     cls = get_plant(name)
     given = {k: v for k, v in sub_params.items() if v is not None}
     return cls(params, tyre, wheel_offset=wheel_offset, **given)
-
-
-def plant_tag(kind: int) -> tuple[int, ...]:
-    """The kernel's compile-time token of a plant kind: a tuple of ``kind`` zeros.
-
-    As :func:`flatbrake.control.registry.kind_tag`: its length is part of its numba type, so
-    the simulator is specialised (and cached) per plant and compiles only that plant.
-    """
-    return (0,) * int(kind)
 
 
 def _plant_of(tag: Any) -> type[Plant]:

@@ -1,0 +1,44 @@
+"""What the plant and controller registries share: the kernel's compile-time tag, the name check.
+
+Both registries (:mod:`flatbrake.vehicle.registry`, :mod:`flatbrake.control.registry`)
+map a registry name to a class and a kernel code to the compiled code of that class; the
+simulator kernel is specialised per code through :func:`kernel_tag`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from flatbrake.errors import ParameterError
+
+__all__ = ["kernel_tag", "new_registry_name"]
+
+
+def kernel_tag(kind: int) -> tuple[int, ...]:
+    """The kernel's compile-time token of a kernel code: a tuple of ``kind`` zeros.
+
+    Why a tuple: its length is part of its numba type, so the simulator kernel is
+    specialised (and cached) per plant and per controller and compiles only their code;
+    one that does not compile cannot break the others, and compile time grows with the
+    kinds used, not with the registry.
+    """
+    return (0,) * int(kind)
+
+
+def new_registry_name(cls: Any, name: str | None, base: type, registry: Mapping[str, type], what: str) -> str:
+    """The registry name under which ``cls`` is to be added (``name``, else ``cls.name``).
+
+    Raises
+    ------
+    ParameterError
+        If ``cls`` is not a ``base`` subclass, has no name, or the name is taken.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise ParameterError(f"register_{what}: {cls!r} is not a {base.__name__} subclass")
+    key = name or getattr(cls, "name", None)
+    if not isinstance(key, str) or not key:
+        raise ParameterError(f"register_{what}: {cls.__name__} has no registry name")
+    if key in registry:
+        raise ParameterError(f"{what} name {key!r} is already registered ({registry[key].__name__})")
+    return key
