@@ -20,11 +20,11 @@ import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cache_dir", "code_fingerprint", "entry_key", "load", "remember", "store"]
+__all__ = ["cache_dir", "code_fingerprint", "entry_key", "load", "remember", "source_fingerprint", "store"]
 
 #: Environment variable naming the cache folder (empty: no disk cache).
 ENV_VAR = "FLATBRAKE_CACHE_DIR"
@@ -40,20 +40,32 @@ def cache_dir() -> Path | None:
     return base / "flatbrake"
 
 
+def source_fingerprint(patterns: Sequence[str] = ("**/*.py",), prefix: str = "") -> str:
+    """SHA-256 of ``prefix`` and the package's source files matching ``patterns`` (path and bytes).
+
+    ``patterns`` are globs below the package folder; an unreadable file counts as ``?``.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256(prefix.encode())
+    for pattern in patterns:
+        for path in sorted(root.glob(pattern)):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(b"\0")
+            try:
+                h.update(path.read_bytes())
+            except OSError:
+                h.update(b"?")
+            h.update(b"\0")
+    return h.hexdigest()
+
+
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """SHA-256 of every ``.py`` file of the package (path and bytes) and the numpy and numba versions."""
     import numba
     import numpy as np
 
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256(f"numpy {np.__version__} numba {numba.__version__}".encode())
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(b"\0")
-        h.update(path.read_bytes())
-        h.update(b"\0")
-    return h.hexdigest()
+    return source_fingerprint(prefix=f"numpy {np.__version__} numba {numba.__version__}")
 
 
 def entry_key(kind: str, inputs: Any) -> str:

@@ -35,7 +35,6 @@ give to other code: runs with one use the uncached twins (:func:`entry_points`).
 
 from __future__ import annotations
 
-import hashlib
 import math
 from enum import IntEnum
 from pathlib import Path
@@ -48,6 +47,7 @@ from numba.extending import intrinsic, register_jitable
 
 from flatbrake.control.base import MeasIndex
 from flatbrake.control.registry import step_by_tag
+from flatbrake.disk_cache import source_fingerprint
 from flatbrake.layout import Layout, Slot
 from flatbrake.vehicle.actuator import ActState, actuator_update
 from flatbrake.vehicle.plant import WHEEL_OUTPUTS
@@ -718,18 +718,6 @@ _DEPENDENCIES = ("constants.py", "errors.py", "layout.py", "params.py", "tyre/*.
                  "control/*.py", "sim/_kernels.py")
 
 
-def _fingerprint() -> str:
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    files = [f for pattern in _DEPENDENCIES for f in sorted(root.glob(pattern))]
-    for f in files:
-        try:
-            h.update(f.read_bytes())
-        except OSError:
-            h.update(b"?")
-    return h.hexdigest()
-
-
 def refresh_cache(entries: tuple[Any, ...] | None = None, stamp_name: str = "flatbrake_kernels") -> bool:
     """Drop the on-disk cache of the entry points if a dependency's source changed.
 
@@ -743,7 +731,7 @@ def refresh_cache(entries: tuple[Any, ...] | None = None, stamp_name: str = "fla
     try:
         cache_dir = Path(entries[0]._cache._cache_path)
         stamp = cache_dir / f"{stamp_name}.fingerprint"
-        fp = _fingerprint()
+        fp = source_fingerprint(_DEPENDENCIES)
         old = stamp.read_text() if stamp.exists() else ""
         if old == fp:
             return False
