@@ -46,7 +46,8 @@ from flatbrake.control.registry import step_by_tag
 from flatbrake.sim import _kernels
 from flatbrake.tyre.lugre import LUGRE_SET_B
 from flatbrake.vehicle.params import ActuatorParams, QuarterCarParams, RequestParams, SensorParams, SimParams
-from flatbrake.vehicle.quarter_car import Plant, QuarterCar, quarter_car_rhs
+from flatbrake.vehicle.plant import Plant
+from flatbrake.vehicle.quarter_car import QuarterCar, quarter_car_rhs
 from flatbrake.vehicle.road import Road
 from flatbrake.vehicle.tyre_spec import TyreSpec
 

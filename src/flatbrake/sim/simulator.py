@@ -218,15 +218,18 @@ def simulate(
     n_out = len(controller.output_names)
     run = _Run(plant, n_out, float(v0), request, sim, actuator, sensors, road)
     K.seed_noise(int(sensors.seed % 2**32))
-    # Only built-in plants and controllers go into the on-disk kernel cache (see _kernels).
-    builtin = is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind))
-    entry = K.entry_points(builtin)
+    entry = _entry_points(plant, cc)
     compile_kernels(entry, run, cc, plant.name, controller.name)
     if cc is not None:
         _loop_compiled(entry, run, cc, sim, progress)
     else:
         _loop_python(entry, run, controller, plant.n_wheels, sim, progress)
     return _build_result(plant, controller, run, v0, sim, cc is not None, meta)
+
+
+def _entry_points(plant: Plant, cc: CompiledController | None) -> K.EntryPoints:
+    """The kernels of a run: only built-in plants and controllers go into the on-disk cache (see _kernels)."""
+    return K.entry_points(is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind)))
 
 
 def _kernel_calls(entry: K.EntryPoints, run: _Run, cc: CompiledController | None) -> list[tuple[Any, tuple]]:
@@ -265,8 +268,7 @@ def warm_up(plant: Plant, controller: Controller, *, v0: float, request: Request
     controller.reset()
     cc = controller.compiled()
     run = _Run(plant, len(controller.output_names), float(v0), request, sim, actuator, sensors, road)
-    builtin = is_builtin_plant(plant.kind) and (cc is None or is_builtin_kind(cc.kind))
-    return compile_kernels(K.entry_points(builtin), run, cc, plant.name, controller.name)
+    return compile_kernels(_entry_points(plant, cc), run, cc, plant.name, controller.name)
 
 
 def _loop_compiled(entry: K.EntryPoints, run: _Run, cc: CompiledController, sim: SimParams,
