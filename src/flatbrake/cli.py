@@ -302,14 +302,15 @@ def figures_cmd(out: Path, only: tuple[str, ...], list_only: bool) -> None:
               help="Built-in surface (repeatable) [default: dry, wet, snow, ice].")
 @click.option("--speed", "speeds", multiple=True, type=click.FloatRange(0.0, min_open=True), metavar="M/S",
               help="Vehicle speed in m/s (repeatable) [default: 10, 20, 30].")
-@click.option("--actuator", type=click.Choice(["ideal", "lag", "hydraulic"]), default="hydraulic",
-              show_default=True, help="Brake actuator model.")
+@click.option("--actuator", type=click.Choice(["ideal", "lag", "hydraulic", "servo-valve"]),
+              default="hydraulic", show_default=True,
+              help="Brake actuator model (servo-valve: its small-signal part, the hydraulic second order).")
 @click.option("--tau", type=float, default=0.02, show_default=True,
               help="Lag time constant in s (--actuator lag).")
 @click.option("--omega-n", "omega_n", type=float, default=2 * math.pi * 15.0, show_default=True,
-              help="Natural frequency in rad/s (--actuator hydraulic).")
+              help="Natural frequency in rad/s (--actuator hydraulic, servo-valve).")
 @click.option("--zeta", type=float, default=0.7, show_default=True,
-              help="Damping ratio (--actuator hydraulic).")
+              help="Damping ratio (--actuator hydraulic, servo-valve).")
 @click.option("--delay", type=float, default=0.005, show_default=True,
               help="Pure delay of the actuator in s.")
 @click.option("--gain", type=click.FloatRange(0.0, min_open=True), default=30.0, show_default=True,

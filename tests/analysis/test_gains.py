@@ -229,3 +229,17 @@ def test_analyse_command_prints_the_table_and_writes_files(tmp_path, capsys) -> 
     written = sorted(p.name for p in tmp_path.iterdir())
     assert written == ["analysis.csv", "eigenvalues.png", "gain_limits.png"]
     assert main(["analyse", "--surface", "mud"]) == 2
+
+
+def test_analyse_accepts_every_actuator_kind_and_servo_valve_is_its_second_order(capsys) -> None:  # type: ignore[no-untyped-def]
+    """Every kind the simulator has is an `--actuator` choice; the servo valve analyses as hydraulic."""
+    from flatbrake.cli import main
+    from flatbrake.vehicle.actuator import ACTUATOR_KINDS
+
+    tables = {}
+    for kind in ACTUATOR_KINDS:
+        assert main(["analyse", "--surface", "dry", "--speed", "20", "--actuator", kind]) == 0
+        out = capsys.readouterr().out
+        tables[kind] = [line for line in out.splitlines() if line.strip().startswith("dry")]
+    assert tables["servo-valve"] == tables["hydraulic"]
+    assert tables["servo-valve"] != tables["ideal"]

@@ -66,7 +66,12 @@ _N_GRID = 3000
 
 
 def actuator_tf(actuator: ActuatorParams) -> Any:
-    """Rational part of the actuator as a :class:`control.TransferFunction` (the delay is separate)."""
+    """Rational part of the actuator as a :class:`control.TransferFunction` (the delay is separate).
+
+    ``servo-valve``: its hydraulic second order. The flow limit bounds the torque rate of
+    large steps only; around an operating point below that bound the small-signal loop is
+    the linear one (``docs/actuator-bandwidth.md`` measures the large-signal side).
+    """
     import control
 
     if actuator.kind == "ideal":
