@@ -143,6 +143,32 @@ def test_inner_stage_error_filter_low_passes_the_proportional_term_only() -> Non
     assert fb == pytest.approx(p[FlatnessParam.KP] * e_raw * (1.0 - (1.0 - a) ** 201), rel=1e-9)
 
 
+def test_noise_band_closed_form() -> None:
+    # e^3/(e^2 + b^2): odd, monotone, slope 0 at 0 and -> 1, within b/2 of e (equality at |e| = b)
+    b = 0.2
+    e = np.linspace(-3.0, 3.0, 6001)
+    f = np.array([fl.band_error_core(float(x), b) for x in e])
+    np.testing.assert_allclose(f, -f[::-1], atol=1e-15)
+    assert np.all(np.diff(f) > 0.0)
+    assert np.max(np.abs(f - e)) == pytest.approx(b / 2.0, rel=1e-6)
+    assert fl.band_error_core(b, b) == pytest.approx(b / 2.0)
+    h = 1e-6
+    assert (fl.band_error_core(h, b) - fl.band_error_core(-h, b)) / (2 * h) == pytest.approx(0.0, abs=1e-9)
+    assert fl.band_error_core(100.0, b) == pytest.approx(100.0, rel=1e-5)
+    assert fl.band_error_core(0.37, 0.0) == 0.37  # no band: the error itself
+
+
+def test_inner_stage_noise_band_acts_on_the_proportional_term_only() -> None:
+    p = _params()
+    s = _state()
+    s[S.I_INNER] = 7.0
+    kp = p[FlatnessParam.KP]
+    e_raw = 60.0 - 19.0 / 0.3
+    e, _, fb = fl.inner_stage(s, p, INNER_PI, 20.0, 60.0, True, 1.0, 0.3, 1e-3, 0.5)
+    assert e == pytest.approx(e_raw)  # the integral takes the raw error
+    assert fb == pytest.approx(kp * e_raw ** 3 / (e_raw ** 2 + 0.25) + 7.0)
+
+
 def test_final_phase_stage_blends_and_stands_in_outside_the_domain() -> None:
     q = quasi_static_torque_core(6.0, MP)
     assert fl.final_phase_stage(900.0, 10.0, 6.0, 0.2, 1.0, MP, 0.5, 1.0) == q

@@ -17,6 +17,7 @@ from flatbrake.control.wheel_filter import (
     speed_filter_step,
     steady_covariance,
     wheel_filter_command,
+    wheel_filter_spread,
     wheel_filter_step,
 )
 from flatbrake.vehicle.tone_wheel import TONE_STATE, tone_wheel_edges, tone_wheel_speed, tone_wheel_start
@@ -217,3 +218,26 @@ def test_auto_filters_a_tone_wheel_and_reads_an_ideal_sensor_as_it_is() -> None:
     assert pack_wheel_filter(off, DT, teeth=48)[WFParam.KIND] == 0.0
     same = pack_wheel_filter(kalman, DT, teeth=48)
     np.testing.assert_array_equal(pack_wheel_filter(auto, DT, teeth=48), same)
+
+
+def test_speed_spread_is_the_steady_deviation_at_the_learnt_noise() -> None:
+    # fixed gains (noise_time = 0): the filter's gain stays that of its design noise, but the
+    # spread of its speed estimate at the learnt reading noise 0.3 rad/s is the steady
+    # sqrt(P11) of the same bandwidth designed for 0.3 (P scales with sigma^2 at fixed gains)
+    p = _kalman(noise=0.01, bandwidth=44.0, noise_time=0.0, band_time=0.1)
+    fp = pack_wheel_filter(p, DT)
+    rng = np.random.default_rng(3)
+    n = 3000
+    true = 80.0 - 30.0 * np.arange(n) * DT
+    om_noisy, _, fs = _run(fp, true + 0.3 * rng.standard_normal(n))
+    q = 44.0 ** 4 * 0.3 ** 2 * DT
+    expected = math.sqrt(steady_covariance(q, 0.3 ** 2, DT)[0])
+    assert wheel_filter_spread(fs, fp) == pytest.approx(expected, rel=0.1)
+    # the filter's own estimate is unchanged by the learning (its gains use the design noise)
+    om_fixed, _, _ = _run(pack_wheel_filter(_kalman(noise=0.01, bandwidth=44.0, band_time=0.0), DT),
+                          true + 0.3 * np.random.default_rng(3).standard_normal(n))
+    np.testing.assert_array_equal(om_noisy, om_fixed)
+    # no learning, or the filter off: no spread
+    assert wheel_filter_spread(WHEEL_FILTER_STATE.defaults(),
+                               pack_wheel_filter(_kalman(band_time=0.0), DT)) == 0.0
+    assert wheel_filter_spread(fs, pack_wheel_filter(WheelFilterParams(kind="off"), DT)) == 0.0

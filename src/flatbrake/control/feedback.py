@@ -102,6 +102,10 @@ class InnerLoopParams(Params):
                                      doc="time constant of a first-order low-pass on the wheel-speed error "
                                          "of the proportional term (0: none); the integral takes the error "
                                          "as it is (docs/wheel-filter.md §5)")
+    noise_band: float = param(4.0, unit="-", lo=0.0, hi=100.0,
+                              doc="the proportional term acts on the wheel-speed error e as e^3/(e^2 + b^2), "
+                                  "b this many standard deviations of the wheel filter's speed estimate at "
+                                  "the learnt reading noise (0: none; docs/wheel-filter.md §6)")
 
     @property
     def kind_code(self) -> int:

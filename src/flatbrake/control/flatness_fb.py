@@ -43,6 +43,11 @@ def default_limiter() -> LimiterParams:
     return LimiterParams(kind="decel", margin=0.015)
 
 
+def _default_wheel_filter() -> WheelFilterParams:
+    """The flatness controllers' wheel filter: the shared defaults, the estimate bounded by the reading."""
+    return WheelFilterParams(reading_bound=10.0)
+
+
 @dataclass(frozen=True)
 class FlatnessFFInnerParams(Params):
     """Parameters of ``flatness-ff-inner`` (feed-forward + inner loop; TOML ``[controller.params]``)."""
@@ -60,8 +65,10 @@ class FlatnessFFInnerParams(Params):
     estimator: FrictionEstimatorParams = field(default_factory=FrictionEstimatorParams,
                                                metadata={"doc": "online friction estimator (model.road = "
                                                                 "'estimate')"})
-    wheel_filter: WheelFilterParams = field(default_factory=WheelFilterParams,
-                                            metadata={"doc": "wheel- and vehicle-speed filter"})
+    wheel_filter: WheelFilterParams = field(default_factory=_default_wheel_filter,
+                                            metadata={"doc": "wheel- and vehicle-speed filter (the "
+                                                             "estimate bounded by the reading, "
+                                                             "docs/wheel-filter.md §7)"})
     actuator_compensation: bool = field(default=False, metadata={
         "doc": "lead the feed-forward torque by the actuator's nominal lag + delay, so that the "
                "applied torque follows the planned one (docs/feedback.md §9: shorter lagging stops, "

@@ -121,6 +121,7 @@ from flatbrake.control.wheel_filter import (
     speed_filter_step,
     wheel_filter_command,
     wheel_filter_predict,
+    wheel_filter_spread,
     wheel_filter_step,
 )
 from flatbrake.errors import ParameterError
@@ -142,6 +143,7 @@ __all__ = [
     "FlatnessParam",
     "FlatnessState",
     "advance_stage",
+    "band_error_core",
     "check_one_wheel",
     "command_stage",
     "constraints_stage",
@@ -231,6 +233,8 @@ LOOP_SLOTS: tuple[Slot, ...] = (
     Slot("FREE_TORQUE", "N m", 0.0, "largest torque at which the wheel counts as free rolling"),
     Slot("T_RE", "s", 0.0, "low-pass time constant of the radius estimate"),
     Slot("T_E", "s", 0.0, "low-pass time constant of the inner loop's proportional error (0: none)"),
+    Slot("E_BAND", "-", 0.0, "noise band of the inner loop's proportional term, in spreads of the wheel "
+                             "filter's speed estimate (0: none; docs/wheel-filter.md §6)"),
 )
 
 #: The packed parameter vector of every flatness controller: the plan, the loops, the road
@@ -499,12 +503,27 @@ def inverse_stage(s: Any, mp: Any, v: float, a: float, j: float, u: float,
 
 
 @register_jitable(inline="always")
+def band_error_core(e: float, b: float) -> float:
+    r"""The wheel-speed error outside the noise band ``b`` (rad/s): :math:`e^3/(e^2 + b^2)`.
+
+    Odd and monotone; slope :math:`(e^4 + 3 e^2 b^2)/(e^2 + b^2)^2`, 0 at ``e = 0`` and 1 for
+    :math:`|e| \gg b`; it differs from ``e`` by at most ``b/2`` (at ``|e| = b``). ``b = 0``: ``e``.
+    """
+    if not b > 0.0:
+        return e
+    e2 = e * e
+    return e * e2 / (e2 + b * b)
+
+
+@register_jitable(inline="always")
 def inner_stage(s: Any, params: Any, inner_kind: int, vx: float, om: float, ok: bool, vr_k: float,
-                re_k: float, dt: float) -> tuple[float, float, float]:
+                re_k: float, dt: float, band: float = 0.0) -> tuple[float, float, float]:
     """The inner wheel-speed loop: ``(error, Omega_ref, torque)``; error and torque 0 when off.
 
     With ``T_E > 0`` the proportional term acts on the error low-passed over ``T_E``
-    (``docs/wheel-filter.md`` §5); the returned error, which the integral takes, is the raw one.
+    (``docs/wheel-filter.md`` §5); with a noise band ``band > 0`` (rad/s) on the part of the
+    error outside it (:func:`band_error_core`, §6). The returned error, which the integral
+    takes, is the raw one.
     """
     e = 0.0
     omega_ref = math.nan
@@ -517,6 +536,7 @@ def inner_stage(s: Any, params: Any, inner_kind: int, vx: float, om: float, ok: 
     if t_e > 0.0:
         s[FlatnessState.E_LP] += (1.0 - math.exp(-dt / t_e)) * (e - s[FlatnessState.E_LP])
         e_p = s[FlatnessState.E_LP]
+    e_p = band_error_core(e_p, band)
     fb = params[FlatnessParam.KP] * e_p + (s[FlatnessState.I_INNER] if inner_kind == INNER_PI else 0.0)
     if inner_kind == INNER_OFF:
         fb = 0.0
@@ -787,7 +807,9 @@ def flatness_step(state: Any, params: Any, meas: Any, request: float, dt: float,
             mode = FlatnessMode.OUTSIDE.value
 
     # 5.-6. inner loop, final phase, torque limits
-    e, omega_ref, fb = inner_stage(s, params, inner_kind, vx, om, ok, vr_k, re_k, dt)
+    spread = wheel_filter_spread(state[_WFS_AT:_AFS_AT], params[_WF_AT:_MODEL_AT])
+    band = params[FlatnessParam.E_BAND] * spread
+    e, omega_ref, fb = inner_stage(s, params, inner_kind, vx, om, ok, vr_k, re_k, dt, band)
     mb_total = final_phase_stage(mb_ff, fb, -a_c, v_stop, w, mp, v_lo, v_hi)
     mb, tflag = constraints_stage(s, params, inner_kind, mb_total, e, w, dt)
 
@@ -865,6 +887,7 @@ def loop_values(inner: InnerLoopParams, outer: OuterLoopParams, switch: SwitchPa
         "FREE_TORQUE": inner.free_torque,
         "T_RE": inner.radius_filter_time,
         "T_E": inner.error_filter_time,
+        "E_BAND": inner.noise_band,
     }
 
 

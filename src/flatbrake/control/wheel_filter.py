@@ -68,6 +68,7 @@ __all__ = [
     "wheel_blocks",
     "wheel_filter_command",
     "wheel_filter_predict",
+    "wheel_filter_spread",
     "wheel_filter_step",
 ]
 
@@ -110,6 +111,16 @@ class WheelFilterParams(Params):
                                    doc="bandwidth of the acceleration filter at `accel_noise` (0: off)")
     accel_noise: float = param(0.01, unit="m/s^2", lo=1.0e-6, hi=100.0,
                                doc="design standard deviation of an accelerometer reading, the least assumed")
+    band_time: float = param(0.1, unit="s", lo=0.0, hi=100.0,
+                             doc="time constant of the reading-noise estimate that sets the spread of the "
+                                 "speed estimate, the inner loop's noise band (docs/wheel-filter.md §6; 0: "
+                                 "no estimate, spread 0); the filter's own gain uses a learnt noise only "
+                                 "with noise_time > 0")
+    reading_bound: float = param(0.0, unit="-", lo=0.0, hi=100.0,
+                                 doc="the speed estimate of a decelerating wheel stays at most this many "
+                                     "standard deviations of a reading (the learnt noise, at least `noise`) "
+                                     "above the reading, the mean speed over the last tooth interval "
+                                     "(docs/wheel-filter.md §7; 0: no bound)")
     period_max: float = param(0.1, unit="s", lo=1.0e-4, hi=10.0,
                               doc="longest tooth period the measurement model assumes (low speed)")
     prediction: bool = field(default=True, metadata={
@@ -139,6 +150,9 @@ WHEEL_FILTER_PARAMS = Layout("wheel-filter parameters", [
     Slot("AP11_0", "m^2/s^4", 0.0, "steady covariance of the acceleration filter (start)"),
     Slot("AP12_0", "m^2/s^5", 0.0, "steady covariance of the acceleration filter (start)"),
     Slot("AP22_0", "m^2/s^6", 0.0, "steady covariance of the acceleration filter (start)"),
+    Slot("BOUND", "-", 0.0, "a decelerating wheel's estimate at most the reading + BOUND reading deviations"),
+    Slot("SPREAD_GAIN", "-", 0.0, "h / band_time: weight of a new sample in the noise estimate of the "
+                                  "speed spread when the filter's noise is fixed (0: no spread)"),
 ], enum="WFParam")
 WFParam = WHEEL_FILTER_PARAMS.index
 
@@ -194,6 +208,8 @@ def pack_wheel_filter(p: WheelFilterParams, dt: float, teeth: int = 0, inertia: 
         ACCEL_NOISE=p.accel_noise,
         ACCEL_Q=q_a,
         PREDICT=1.0 if p.prediction else 0.0,
+        SPREAD_GAIN=dt / p.band_time if on and p.band_time > 0.0 else 0.0,
+        BOUND=p.reading_bound,
     )
 
 
@@ -315,7 +331,7 @@ def kalman2_step(fs: Any, z: float, dt: float, sigma2: float, q: float, bu: floa
 
 
 @register_jitable
-def noise_variance(fs: Any, z: float, floor2: float, gain: float) -> float:
+def noise_variance(fs: Any, z: float, floor2: float, gain: float, learn: float = 0.0) -> float:
     r"""The variance of one reading the filter assumes: at least ``floor2``, learnt with ``gain > 0``.
 
     White noise of variance :math:`\sigma^2` gives second differences
@@ -323,15 +339,18 @@ def noise_variance(fs: Any, z: float, floor2: float, gain: float) -> float:
     smooth signal contributes only :math:`h^2\ddot z`; their mean square over about
     ``h / gain`` seconds (the running mean at first), over 6, is the estimate. A sample
     counts at most :data:`OUTLIER` times the current estimate, so that the step of the
-    acceleration at a mu-jump is not taken for noise.
+    acceleration at a mu-jump is not taken for noise. With ``gain = 0`` the design variance
+    ``floor2`` is returned, and the estimate is still learnt at ``learn > 0`` (for the speed
+    spread, :func:`wheel_filter_spread`).
     """
-    if gain <= 0.0:
+    rate = gain if gain > 0.0 else learn
+    if rate <= 0.0:
         return floor2
     if math.isfinite(z):
         n = fs[WFState.N_READ]
         if n >= 2.0:
             d2 = z - 2.0 * fs[WFState.Z1] + fs[WFState.Z2]
-            w = max(1.0 / (n - 1.0), gain)
+            w = max(1.0 / (n - 1.0), rate)
             var = fs[WFState.NOISE_VAR]
             # a single jump (a step of the wheel's acceleration) is not noise: each sample
             # counts at most OUTLIER times the current estimate
@@ -340,6 +359,8 @@ def noise_variance(fs: Any, z: float, floor2: float, gain: float) -> float:
         fs[WFState.Z2] = fs[WFState.Z1]
         fs[WFState.Z1] = z
         fs[WFState.N_READ] = n + 1.0
+    if gain <= 0.0:
+        return floor2
     return max(fs[WFState.NOISE_VAR], floor2)
 
 
@@ -365,19 +386,41 @@ def wheel_filter_step(fs: Any, fp: Any, z: float, dt: float) -> tuple[float, flo
     if fp[WFParam.KIND] == 0.0:
         return z, math.nan
     bu = fp[WFParam.INV_J] * fs[WFState.MB] - fs[WFState.A_IN]
-    sigma2 = noise_variance(fs, z, fp[WFParam.NOISE] ** 2, fp[WFParam.NOISE_GAIN])
+    sigma2 = noise_variance(fs, z, fp[WFParam.NOISE] ** 2, fp[WFParam.NOISE_GAIN], fp[WFParam.SPREAD_GAIN])
     if fs[WFState.STARTED] == 0.0:
         kalman2_start(fs, max(z, 0.0), bu, fp[WFParam.P11_0], fp[WFParam.P12_0], fp[WFParam.P22_0])
         return fs[WFState.OMEGA], 0.0
     # the reading is the pitch over the last tooth interval: that interval is the lag's scale
     tp = _tooth_period(fp, z if math.isfinite(z) else fs[WFState.OMEGA])
     kalman2_step(fs, z, dt, sigma2, fp[WFParam.Q], bu, tp)
+    bound = fp[WFParam.BOUND]
+    if bound > 0.0 and math.isfinite(z) and fs[WFState.D] - bu < 0.0:
+        # a decelerating wheel was faster during the tooth interval the reading averages (or,
+        # without an edge, turned less than a pitch since the last one): it is not faster now
+        spread = math.sqrt(max(fs[WFState.NOISE_VAR], fp[WFParam.NOISE] ** 2))
+        fs[WFState.OMEGA] = min(fs[WFState.OMEGA], z + bound * spread)
     if fs[WFState.OMEGA] <= 0.0:
         # a wheel at rest does not decelerate further (else a negative acceleration and the lag
         # model could explain a reading > 0 with a wheel "at rest" for ever)
         fs[WFState.OMEGA] = 0.0
         fs[WFState.D] = max(fs[WFState.D], bu)
     return fs[WFState.OMEGA], fs[WFState.D] - bu
+
+
+@register_jitable
+def wheel_filter_spread(fs: Any, fp: Any) -> float:
+    r"""Standard deviation of the filter's speed estimate at the learnt reading noise (rad/s).
+
+    At a fixed bandwidth the filter's gains do not depend on the noise level (``q`` scales
+    with :math:`\sigma^2`), so its steady covariance scales with the reading variance:
+    :math:`\sigma_{\hat\Omega} = \sqrt{P_{11,0}}\, s/\sigma_d`, :math:`s` the learnt noise
+    (at least the design noise :math:`\sigma_d`, ``docs/wheel-filter.md`` §6). 0 with the filter
+    off or nothing learnt (``band_time = 0`` and ``noise_time = 0``).
+    """
+    if fp[WFParam.KIND] == 0.0 or (fp[WFParam.SPREAD_GAIN] <= 0.0 and fp[WFParam.NOISE_GAIN] <= 0.0):
+        return 0.0
+    n2 = fp[WFParam.NOISE] ** 2
+    return math.sqrt(fp[WFParam.P11_0] * max(fs[WFState.NOISE_VAR], n2) / n2)
 
 
 @register_jitable
