@@ -1,0 +1,44 @@
+"""The flatness controller's wheel filter in whole stops: the noise kept out of the torque, no lock
+behind a slow brake."""
+
+from __future__ import annotations
+
+from flatbrake.experiments.run import load_scenario, run_scenario
+from flatbrake.experiments.summary import summary
+from flatbrake.io.scenario import apply_overrides
+
+#: A stop of the robustness campaign (docs/studies.md §5, case 119) that locked the wheel: 40 km/h on
+#: dry asphalt, a 25 ms brake lag, 0.26 rad/s of wheel-speed noise on a 59-tooth wheel, model errors
+LAGGING = [
+    "initial_speed_kmh=40.51", "actuator.kind=lag", "actuator.tau=0.02463",
+    "sensors.wheel_speed_noise=0.2627", "sensors.accel_noise=0.0395", "sensors.vx_noise=0.0115",
+    "sensors.teeth=59", "sensors.seed=1025346057",
+    "controller.params.model.mass_factor=1.0679", "controller.params.model.normal_load_factor=1.0877",
+    "controller.params.model.radius_factor=1.0882", "controller.params.model.inertia_factor=1.1131",
+    "controller.params.model.sigma0_factor=1.1209", "controller.params.model.mu_factor=1.0923",
+]
+
+
+def _summary(name: str, overrides: list[str]) -> dict:
+    sc = apply_overrides(load_scenario(name), overrides)
+    return summary(run_scenario(sc), sc, adhesion=False)
+
+
+def test_wheel_speed_noise_stays_out_of_the_torque() -> None:
+    # noisy-emergency-dry: the noise band of the inner loop's proportional term (docs/wheel-filter.md
+    # §6) cuts the torque modulation the wheel-speed noise causes (measured 310.6 -> 188.6 N m/s),
+    # the stop unchanged
+    noisy = _summary("noisy-emergency-dry", [])
+    no_band = _summary("noisy-emergency-dry", ["controller.params.inner.noise_band=0"])
+    assert noisy["wheel_lock_time_s"] == 0.0
+    assert noisy["torque_modulation_nm_per_s"] < 0.7 * no_band["torque_modulation_nm_per_s"]
+    assert abs(noisy["stopping_distance_m"] / no_band["stopping_distance_m"] - 1.0) < 1e-3
+
+
+def test_lagging_brake_with_noise_does_not_lock_the_wheel() -> None:
+    # the wheel filter's estimate stays below the reading of a decelerating wheel (docs/wheel-filter.md
+    # §7): the inner loop sees the wheel fall over the peak behind the lagging brake and releases
+    s = _summary("emergency-dry", LAGGING)
+    off = _summary("emergency-dry", [*LAGGING, "controller.params.wheel_filter.reading_bound=0"])
+    assert s["wheel_lock_time_s"] == 0.0
+    assert off["wheel_lock_time_s"] > 0.0
