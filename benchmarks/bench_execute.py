@@ -1,7 +1,7 @@
 """Throughput of many runs: runs per minute per core (with the metrics), the local cluster, 10 000 stops.
 
 Run: ``python benchmarks/bench_execute.py [--n 200] [--serial 40] [--workers N] [--set KEY=VALUE ...]
-[--compare] [--profile 12]``.
+[--compare] [--profile 12] [--overhead 16]``.
 Not part of the test suite (no timed assertions); prints what it measured and the ratios.
 
 The jobs are a Monte-Carlo campaign of the thesis controller ``flatness``
@@ -18,7 +18,11 @@ summary metrics without the R13-H sweep (``run_many``'s default).
 3. ``--compare``: ``flatbrake compare --suite standard`` in a fresh process (wall time,
    size of its output folder);
 4. ``--profile K``: ``cProfile`` of K runs in this process, the functions with the most
-   cumulative time (where a run's CPU goes).
+   cumulative time (where a run's CPU goes);
+5. ``--overhead K``: the CPU of the compiled closed loop and of the Python around it per run,
+   with the compiled peak finder and with the numpy reference it replaced, alternating over
+   the same K runs in this process, and their ratio (the loop is the yardstick the load
+   changes least).
 
 ``--set KEY=VALUE`` overrides a value of every run's scenario first (e.g. ``sim.method=adaptive``).
 """
@@ -96,6 +100,73 @@ def in_process(jobs: list) -> float:
     return dt
 
 
+def _reference_peaks() -> dict:
+    """Patches that put the numpy peak finder (the full grid, vectorised Brent) back in place of
+    the compiled one in :meth:`TyreSpec.steady_peak` / :meth:`TyreSpec.grid_argmax`."""
+    from flatbrake.tyre.peak import PEAK_SLIP_GRID, steady_peak
+    from flatbrake.vehicle.tyre_spec import TyreSpec
+
+    def peak(self, surface, fn, vx):
+        v = np.atleast_1d(np.asarray(vx, dtype=float))
+        return steady_peak(lambda s: self.steady_mu(surface, s, v, fn), v.size)
+
+    def argmax(self, surface, fn, vx):
+        v = np.atleast_1d(np.asarray(vx, dtype=float))
+        return np.argmax(self.steady_mu(surface, PEAK_SLIP_GRID[:, None], v[None, :], fn), axis=0)
+
+    return {"steady_peak": (TyreSpec, peak), "grid_argmax": (TyreSpec, argmax)}
+
+
+def overhead(jobs: list, rounds: int = 2) -> None:
+    """Per run: the compiled closed loop and the Python around it, with the compiled peak and with the
+    numpy reference peak finder, alternating in this process (the same load for both).
+
+    The closed loop is the yardstick: the overhead ratio (Python / loop) is what the load changes least.
+    """
+    import flatbrake.sim.simulator as sim
+    from flatbrake.experiments.execute import run_job
+
+    loop = sim._loop_compiled
+    spent = [0.0]
+
+    def timed(*a, **k):
+        c = time.process_time()
+        try:
+            return loop(*a, **k)
+        finally:
+            spent[0] += time.process_time() - c
+
+    sim._loop_compiled = timed
+    patches = _reference_peaks()
+    saved = {name: getattr(cls, name) for name, (cls, _) in patches.items()}
+    totals = {"compiled": [0.0, 0.0], "reference": [0.0, 0.0]}
+    try:
+        for s in range(len(SURFACES)):
+            run_job(jobs[s])
+        for _ in range(rounds):
+            for label in totals:
+                for name, (cls, fn) in patches.items():
+                    setattr(cls, name, fn if label == "reference" else saved[name])
+                spent[0] = 0.0
+                c = time.process_time()
+                for job in jobs:
+                    run_job(job)
+                totals[label][0] += time.process_time() - c
+                totals[label][1] += spent[0]
+    finally:
+        sim._loop_compiled = loop
+        for name, (cls, _) in patches.items():
+            setattr(cls, name, saved[name])
+    n = rounds * len(jobs)
+    ms = {k: (1e3 * (t - k_) / n, 1e3 * k_ / n) for k, (t, k_) in totals.items()}
+    for label, (py, kernel) in ms.items():
+        print(f"per run ({label} peak): closed loop {kernel:.0f} ms CPU, Python around it {py:.1f} ms "
+              f"(ratio {py / kernel:.3f})")
+    ratio = (ms["compiled"][0] / ms["compiled"][1]) / (ms["reference"][0] / ms["reference"][1])
+    print(f"Python overhead per run, compiled / reference peak: {ms['compiled'][0] / ms['reference'][0]:.2f} "
+          f"({ratio:.2f} relative to the closed loop)")
+
+
 def on_cluster(jobs: list, workers: int | None) -> tuple[float, float]:
     """Wall time of ``run_many`` over a local cluster (incl. start-up) and the start-up alone."""
     from dask.distributed import Client, LocalCluster
@@ -164,12 +235,16 @@ def main() -> None:
                     help="override a scenario value of every run (repeatable), e.g. sim.method=adaptive")
     ap.add_argument("--compare", action="store_true", help="also time compare --suite standard")
     ap.add_argument("--profile", type=int, default=0, metavar="K", help="cProfile K runs in this process")
+    ap.add_argument("--overhead", type=int, default=0, metavar="K",
+                    help="the Python around the closed loop over K runs, against the numpy peak finder")
     args = ap.parse_args()
     sets = tuple(args.overrides)
     print(f"{os.cpu_count()} CPUs; load average {os.getloadavg()[0]:.1f} at the start; "
           f"overrides {list(sets)}")
     if args.profile:
         profile(campaign(args.profile, seed=1, overrides=sets))
+    if args.overhead:
+        overhead(campaign(max(args.overhead, len(SURFACES)), seed=2, overrides=sets))
     per_run = in_process(campaign(max(args.serial, len(SURFACES)), seed=1, overrides=sets))
     if args.n <= 0:
         return

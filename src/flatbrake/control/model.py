@@ -298,6 +298,17 @@ def log_peak_function_dw(w: float, mu_c: float, mu_s: float, alpha: float) -> fl
     return (1.0 + 1.0 / alpha) / w - 1.0 + 2.0 * d * e / g
 
 
+@numba.njit(cache=True)
+def _max_sliding_slope(grid: np.ndarray, mu_c: float, mu_s: float, alpha: float) -> float:
+    """``max(sliding_slope(w) for w in grid)``: the same scalar calls, in one compiled loop."""
+    best = -np.inf
+    for w in grid:
+        h = sliding_slope(w, mu_c, mu_s, alpha)
+        if h > best or h != h:
+            best = h
+    return best
+
+
 # -- constants of the Stribeck law, computed once per model ----------------------------------
 
 
@@ -343,8 +354,7 @@ def _h_peak(mu_c: float, mu_s: float, alpha: float) -> tuple[float, float]:
     w_h = brentq(q, 1.0, hi, xtol=1e-14, rtol=1e-14)
     h_max = sliding_slope(w_h, mu_c, mu_s, alpha)
     grid = np.linspace(w_h, w_h + 60.0, 6001)
-    h_grid = np.array([sliding_slope(w, mu_c, mu_s, alpha) for w in grid])
-    if h_grid.max() > h_max * (1.0 + 1e-12):
+    if _max_sliding_slope(grid, mu_c, mu_s, alpha) > h_max * (1.0 + 1e-12):
         raise ParameterError(
             f"controller.model.tyre: Stribeck law (mu_c={mu_c}, mu_s={mu_s}, alpha={alpha}) gives a "
             "slope H(w) with more than one peak; the flatness domain is not defined for it"

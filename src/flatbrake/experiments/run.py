@@ -61,12 +61,30 @@ def resolve_controller(scenario: Scenario) -> Scenario:
     cls = CONTROLLERS.get(section.name)
     if cls is None:
         raise ScenarioError(f"controller.name = {section.name!r} is not one of: {', '.join(CONTROLLERS)}")
+    resolved = _resolved_section(cls, section)
+    return scenario if resolved == section else scenario.replace(controller=resolved)
+
+
+#: Sections resolved lately, by controller class and ``repr`` (which tells 1 from 1.0 and 0.0
+#: from -0.0, unlike ``==``): a run resolves its scenario's controller three times.
+_RESOLVED: dict[tuple[Any, str], ControllerSection] = {}
+_RESOLVED_MAX = 64
+
+
+def _resolved_section(cls: Any, section: ControllerSection) -> ControllerSection:
+    key = (cls, repr(section))
+    hit = _RESOLVED.get(key)
+    if hit is not None:
+        return hit
     try:
         params = cls.Params.from_dict(section.mapping(), where="controller.params")
     except ParameterError as exc:
         raise ScenarioError(str(exc)) from None
     resolved = ControllerSection.from_dict({"name": section.name, "params": params.to_dict()})
-    return scenario if resolved == section else scenario.replace(controller=resolved)
+    if len(_RESOLVED) >= _RESOLVED_MAX:
+        _RESOLVED.pop(next(iter(_RESOLVED)))
+    _RESOLVED[key] = resolved
+    return resolved
 
 
 def load_scenario(name_or_path: str | Path, *, overrides: Iterable[str] = (),
@@ -159,7 +177,7 @@ def build_run(scenario: Scenario, *, controller: Any = None) -> RunSetup:
     ScenarioError
         If the controller name or parameters are not accepted (key named).
     """
-    from flatbrake.control.registry import make_controller
+    from flatbrake.control.registry import get_controller
     from flatbrake.sim.simulator import controller_env, make_plant
     from flatbrake.vehicle.road import Road
     from flatbrake.vehicle.tyre_spec import TyreSpec
@@ -175,13 +193,15 @@ def build_run(scenario: Scenario, *, controller: Any = None) -> RunSetup:
         scenario = resolve_controller(scenario)
         env = controller_env(plant, scenario.sim, scenario.actuator, scenario.sensors)
         try:
-            controller = make_controller(scenario.controller.name, scenario.controller.mapping(), env)
-            model = getattr(controller.params, "model", None)
+            # the parameters first, the controller once: packing a flatness law (its shaping filter,
+            # wheel filter and model) is most of the Python cost of a run (docs/execute.md, "Costs")
+            cls = get_controller(scenario.controller.name)
+            params = cls.Params.from_dict(dict(scenario.controller.mapping()), where="controller")
+            model = getattr(params, "model", None)
             if isinstance(model, ControllerModelParams) and (model.source == "scenario" or model.surface):
-                estimates = getattr(controller.params, "estimator", None) is not None
-                params = controller.params.replace(model=nominal_controller_model(scenario, model,
-                                                                                  estimates=estimates))
-                controller = type(controller)(params, env)
+                estimates = getattr(params, "estimator", None) is not None
+                params = params.replace(model=nominal_controller_model(scenario, model, estimates=estimates))
+            controller = cls(params, env)
             with_plant = getattr(controller, "with_plant", None)
             if callable(with_plant):  # a controller that takes more of the nominal car (the half car's)
                 controller = with_plant(plant)

@@ -423,16 +423,10 @@ def _grid_branch(surfaces: Sequence[Any], loads: Sequence[float], ideal: bool) -
     from flatbrake.tyre.peak import PEAK_SLIP_GRID
     from flatbrake.vehicle.tyre_spec import TyreSpec, surface_tyre_kind
 
-    grid = PEAK_SLIP_GRID[:, None]
-
     def branch(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         v = np.maximum(np.asarray(v, dtype=float), 1e-6)
-        cols = []
-        for surface, fn in zip(surfaces, loads, strict=True):
-            tyre = TyreSpec(kind=surface_tyre_kind(surface, ideal=ideal))
-            mu = np.broadcast_to(np.asarray(tyre.steady_mu(surface, grid, v[None, :], fn), dtype=float),
-                                 (grid.size, v.size))
-            cols.append(np.argmax(mu, axis=0))
+        cols = [TyreSpec(kind=surface_tyre_kind(surface, ideal=ideal)).grid_argmax(surface, fn, v)
+                for surface, fn in zip(surfaces, loads, strict=True)]
         i = np.stack(cols, axis=1)
         return PEAK_SLIP_GRID[i], i == PEAK_SLIP_GRID.size - 1
 

@@ -14,6 +14,11 @@ limit and peak slip, the R13-H sweep -- is :func:`steady_peak`:
 Step 2 runs on many characteristics at once (one per column, e.g. one per speed): each
 column takes exactly the steps of the scalar algorithm. A column agrees with a lone call
 to round-off (numpy may evaluate a 0-d and an n-d array in the last bit differently).
+
+The lumped LuGre characteristic has a compiled twin, :func:`lumped_steady_peak` (what
+:meth:`~flatbrake.vehicle.tyre_spec.TyreSpec.steady_peak` uses for the LuGre kinds): the
+same steps one speed at a time, the grid's maximum found from about 300 of its points by
+the shape of the characteristic (``docs/metrics.md``, "Cost of the metrics").
 """
 
 from __future__ import annotations
@@ -23,9 +28,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
-__all__ = ["PEAK_SLIP_GRID", "PEAK_XATOL", "SteadyPeak", "steady_peak"]
+from flatbrake.tyre.lugre import stribeck
+
+__all__ = ["COARSE_STEP", "PEAK_SLIP_GRID", "PEAK_XATOL", "SteadyPeak", "lumped_grid_argmax",
+           "lumped_steady_peak", "steady_peak"]
 
 #: Practical slips on which a characteristic is searched first (-).
 PEAK_SLIP_GRID: np.ndarray = np.linspace(0.0, 1.0, 2001)
@@ -182,3 +191,206 @@ def steady_peak(mu_of_slip: Callable[[np.ndarray], Any], n_curves: int | None = 
         return SteadyPeak(slip=float(slip[0]), mu=float(best[0]), interior=bool(interior[0]),
                           locked_mu=float(locked[0]))
     return SteadyPeak(slip=slip, mu=best, interior=interior, locked_mu=locked)
+
+
+# -- the lumped LuGre characteristic, compiled: the same grid and the same Brent steps ------------
+@numba.njit(cache=True, error_model="numpy")
+def _lumped_mu(k: float, v: float, s0: float, s2: float, kappa: float, mu_c: float, mu_s: float,
+               v_s: float, alpha: float) -> float:
+    """:func:`~flatbrake.tyre.lugre.lumped_steady_force_per_load` at one slip and speed (same operations)."""
+    vr = k * v
+    g = stribeck(vr, mu_c, mu_s, v_s, alpha)
+    den = s0 * abs(vr) / g + kappa * abs(v - vr)
+    z = vr / den if den > 0.0 else 0.0
+    return s0 * z + s2 * vr
+
+
+#: Every :data:`COARSE_STEP`-th grid point is evaluated first; the grid's maximum is then searched
+#: point by point only next to the coarse maxima and near the ends (:func:`_grid_argmax`).
+COARSE_STEP: int = 8
+#: Coarse intervals searched point by point at the free-rolling and at the locked end.
+_END_INTERVALS = (2, 4)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _grid_argmax_full(grid: np.ndarray, v: float, s0: float, s2: float, kappa: float, mu_c: float,
+                      mu_s: float, v_s: float, alpha: float) -> tuple[int, float]:
+    """``(i, mu[i])`` over every grid point, ``i`` as :func:`numpy.argmax` picks it (the first maximum)."""
+    best, ib = -np.inf, 0
+    for i in range(grid.size):
+        m = _lumped_mu(grid[i], v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        if m != m:  # numpy's argmax stops at the first NaN
+            return i, m
+        if m > best:
+            best, ib = m, i
+    return ib, best
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _grid_argmax(grid: np.ndarray, v: float, s0: float, s2: float, kappa: float, mu_c: float, mu_s: float,
+                 v_s: float, alpha: float, step: int) -> tuple[int, float, float]:
+    """``(i, mu[i], mu[-1])`` of the characteristic on ``grid``: its first maximum, as :func:`numpy.argmax`.
+
+    The lumped characteristic rises, may fall past an interior peak and may rise again towards
+    the locked wheel (``docs/metrics.md``, "Cost of the metrics"); on every ``step``-th point it
+    then shows at most one interior maximum, and the grid's maximum lies within one coarse
+    interval of a coarse maximum or near an end. Those intervals are searched point by
+    point. A coarse sequence with more than one interior maximum, or a NaN, is searched
+    point by point everywhere.
+    """
+    last = grid.size - 1
+    n = last // step + 1
+    if last % step != 0 or n < 2 + _END_INTERVALS[0] + _END_INTERVALS[1]:
+        i, b = _grid_argmax_full(grid, v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        return i, b, _lumped_mu(grid[last], v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+    coarse = np.empty(n)
+    top = 0
+    for j in range(n):
+        coarse[j] = _lumped_mu(grid[j * step], v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        if coarse[j] != coarse[j]:
+            i, b = _grid_argmax_full(grid, v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+            return i, b, _lumped_mu(grid[last], v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        if coarse[j] > coarse[top]:
+            top = j
+    fine = np.zeros(n - 1, dtype=np.bool_)  # coarse interval j: grid points j*step .. (j+1)*step
+    fine[:_END_INTERVALS[0]] = True
+    fine[n - 1 - _END_INTERVALS[1]:] = True
+    fine[max(top - 1, 0)] = True
+    fine[min(top, n - 2)] = True
+    peaks = 0
+    for j in range(1, n - 1):
+        if coarse[j] >= coarse[j - 1] and coarse[j] >= coarse[j + 1]:
+            peaks += 1
+            fine[j - 1] = True
+            fine[j] = True
+    if peaks > 1:
+        i, b = _grid_argmax_full(grid, v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        return i, b, coarse[n - 1]
+    best, ib = -np.inf, 0
+    for j in range(n):  # in grid order, so that the first of equal maxima wins
+        if coarse[j] > best:
+            best, ib = coarse[j], j * step
+        if j < n - 1 and fine[j]:
+            for i in range(j * step + 1, (j + 1) * step):
+                m = _lumped_mu(grid[i], v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+                if m != m:
+                    i2, b2 = _grid_argmax_full(grid, v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+                    return i2, b2, coarse[n - 1]
+                if m > best:
+                    best, ib = m, i
+    return ib, best, coarse[n - 1]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _brent_lumped(a: float, b: float, xatol: float, v: float, s0: float, s2: float, kappa: float,
+                  mu_c: float, mu_s: float, v_s: float, alpha: float) -> tuple[float, float]:
+    """One column of :func:`_bounded_minimum` on ``-mu``: the scalar steps of ``scipy.optimize.fminbound``."""
+    fulc = a + _GOLDEN * (b - a)
+    nfc, xf = fulc, fulc
+    rat, e = 0.0, 0.0
+    fx = -_lumped_mu(xf, v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+    ffulc, fnfc = fx, fx
+    xm = 0.5 * (a + b)
+    tol1 = _SQRT_EPS * abs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    num = 1
+    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
+        r = (xf - nfc) * (fx - ffulc)
+        q = (xf - fulc) * (fx - fnfc)
+        p = (xf - fulc) * q - (xf - nfc) * r
+        q = 2.0 * (q - r)
+        if q > 0.0:
+            p = -p
+        q = abs(q)
+        para = abs(e) > tol1
+        e_old = e
+        if para:
+            e = rat
+        if para and abs(p) < abs(0.5 * q * e_old) and p > q * (a - xf) and p < q * (b - xf):
+            rat = (p + 0.0) / q  # parabolic step
+            x_p = xf + rat
+            if (x_p - a) < tol2 or (b - x_p) < tol2:
+                rat = tol1 * (np.sign(xm - xf) + (1.0 if xm - xf == 0.0 else 0.0))
+        else:  # golden-section step
+            e = a - xf if xf >= xm else b - xf
+            rat = _GOLDEN * e
+        x = xf + (np.sign(rat) + (1.0 if rat == 0.0 else 0.0)) * max(abs(rat), tol1)
+        fu = -_lumped_mu(x, v, s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        num += 1
+        if fu <= fx:
+            if x >= xf:
+                a = xf
+            else:
+                b = xf
+            fulc, ffulc, nfc, fnfc, xf, fx = nfc, fnfc, xf, fx, x, fu
+        else:
+            if x < xf:
+                a = x
+            else:
+                b = x
+            if fu <= fnfc or nfc == xf:
+                fulc, ffulc, nfc, fnfc = nfc, fnfc, x, fu
+            elif fu <= ffulc or fulc == xf or fulc == nfc:
+                fulc, ffulc = x, fu
+        xm = 0.5 * (a + b)
+        tol1 = _SQRT_EPS * abs(xf) + xatol / 3.0
+        tol2 = 2.0 * tol1
+        if num >= _MAX_EVALUATIONS:
+            break
+    return xf, fx
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _lumped_peaks(grid: np.ndarray, v: np.ndarray, s0: float, s2: float, kappa: float, mu_c: float,
+                  mu_s: float, v_s: float, alpha: float, xatol: float) -> np.ndarray:
+    """Rows ``slip, mu, interior, locked_mu`` per speed: :func:`steady_peak` of the lumped characteristic."""
+    out = np.empty((4, v.size))
+    last = grid.size - 1
+    for j in range(v.size):
+        i, best_grid, locked = _grid_argmax(grid, v[j], s0, s2, kappa, mu_c, mu_s, v_s, alpha, COARSE_STEP)
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, last)]
+        x, f = _brent_lumped(lo, hi, xatol, v[j], s0, s2, kappa, mu_c, mu_s, v_s, alpha)
+        mf = -f
+        slip = x if mf >= best_grid else grid[i]
+        best = mf if mf != mf else (best_grid if best_grid != best_grid else max(mf, best_grid))  # np.maximum
+        out[0, j], out[1, j], out[3, j] = slip, best, locked
+        out[2, j] = 1.0 if (best > locked + 1e-12 and slip < 1.0 - 1e-9) else 0.0
+    return out
+
+
+def lumped_steady_peak(vx: np.ndarray, s0: float, s2: float, kappa: float, mu_c: float, mu_s: float,
+                       v_s: float, alpha: float) -> SteadyPeak:
+    r""":func:`steady_peak` of the lumped LuGre characteristic at each speed of ``vx``, compiled.
+
+    The characteristic is :func:`~flatbrake.tyre.lugre.lumped_steady_force_per_load` (``s2 = 0``:
+    the ideal tyre); the algorithm is that of :func:`steady_peak` -- the grid
+    :data:`PEAK_SLIP_GRID`, its first maximum, then bounded Brent on the two grid intervals
+    around it, the refined value kept when not below the grid's -- but one speed at a time
+    in compiled code, without the ``(2001, n)`` temporaries. The arithmetic is the same; only
+    ``exp`` (and ``pow`` for ``alpha`` other than 1/2 and 1) come from the C library instead
+    of numpy's vector routines, which differ in the last bit for a few per cent of
+    arguments, so ``mu`` agrees with :func:`steady_peak` to about ``1e-15`` relative and
+    the slip to the refinement's tolerance (``docs/metrics.md``, "Cost of the metrics").
+    """
+    v = np.ascontiguousarray(np.atleast_1d(np.asarray(vx, dtype=float)))
+    rows = _lumped_peaks(PEAK_SLIP_GRID, v, float(s0), float(s2), float(kappa), float(mu_c), float(mu_s),
+                         float(v_s), float(alpha), PEAK_XATOL)
+    return SteadyPeak(slip=rows[0].copy(), mu=rows[1].copy(), interior=rows[2] > 0.5,
+                      locked_mu=rows[3].copy())
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _lumped_grid_slips(grid: np.ndarray, v: np.ndarray, s0: float, s2: float, kappa: float, mu_c: float,
+                       mu_s: float, v_s: float, alpha: float) -> np.ndarray:
+    out = np.empty(v.size, dtype=np.int64)
+    for j in range(v.size):
+        out[j] = _grid_argmax(grid, v[j], s0, s2, kappa, mu_c, mu_s, v_s, alpha, COARSE_STEP)[0]
+    return out
+
+
+def lumped_grid_argmax(vx: np.ndarray, s0: float, s2: float, kappa: float, mu_c: float, mu_s: float,
+                       v_s: float, alpha: float) -> np.ndarray:
+    """Index into :data:`PEAK_SLIP_GRID` of the grid maximum at each speed (the first step of the peak)."""
+    v = np.ascontiguousarray(np.atleast_1d(np.asarray(vx, dtype=float)))
+    return _lumped_grid_slips(PEAK_SLIP_GRID, v, float(s0), float(s2), float(kappa), float(mu_c), float(mu_s),
+                              float(v_s), float(alpha))

@@ -71,7 +71,13 @@ from flatbrake.tyre.lugre import (
     stribeck_of_power,
 )
 from flatbrake.tyre.magic_formula import magic_formula_brake_mu
-from flatbrake.tyre.peak import SteadyPeak, steady_peak
+from flatbrake.tyre.peak import (
+    PEAK_SLIP_GRID,
+    SteadyPeak,
+    lumped_grid_argmax,
+    lumped_steady_peak,
+    steady_peak,
+)
 from flatbrake.tyre.table import TABLE_MAX_POINTS, MuSlipTable, table_mu_odd
 from flatbrake.vehicle.mf_surface import MagicFormulaSurface
 
@@ -446,12 +452,39 @@ class TyreSpec(Params):
         """Peak of the steady characteristic at each speed of ``vx`` (m/s), arrays of ``vx``'s length.
 
         All speeds are searched together (:func:`~flatbrake.tyre.peak.steady_peak` with one
-        curve per speed); the steady-state kinds do not depend on the speed.
+        curve per speed); the steady-state kinds do not depend on the speed. The LuGre kinds
+        use the compiled twin :func:`~flatbrake.tyre.peak.lumped_steady_peak` (same algorithm,
+        equal to round-off: ``docs/metrics.md``, "Cost of the metrics").
         """
         v = np.atleast_1d(np.asarray(vx, dtype=float))
         if v.ndim != 1:
             raise ParameterError(f"vx must be a float or a 1-D array of speeds, got shape {v.shape}")
+        if self.has_state:  # the lumped closed form, compiled (the same algorithm, one speed at a time)
+            self.check_surface(surface)
+            return lumped_steady_peak(v, *self._lumped_args(surface, fn))
         return steady_peak(lambda s: self.steady_mu(surface, s, v, fn), v.size)
+
+    def grid_argmax(self, surface: Any, fn: float, vx: ArrayLike) -> np.ndarray:
+        """Index into :data:`~flatbrake.tyre.peak.PEAK_SLIP_GRID` of the grid maximum at each speed.
+
+        The first step of :meth:`steady_peak` alone (no refinement); shape ``(len(vx),)``.
+        """
+        v = np.atleast_1d(np.asarray(vx, dtype=float))
+        if self.has_state:
+            self.check_surface(surface)
+            return lumped_grid_argmax(v, *self._lumped_args(surface, fn))
+        grid = PEAK_SLIP_GRID[:, None]
+        mu = np.broadcast_to(np.asarray(self.steady_mu(surface, grid, v[None, :], fn), dtype=float),
+                             (grid.size, v.size))
+        return np.argmax(mu, axis=0)
+
+    def _lumped_args(self, surface: LuGreParams, fn: float) -> tuple[float, ...]:
+        """``(s0, s2, kappa, mu_c, mu_s, v_s, alpha)`` of :meth:`steady_mu`'s lumped closed form."""
+        s0, _, s2 = surface.effective(fn)
+        if self.kind == "lugre-ideal":
+            s2 = 0.0
+        p = surface
+        return s0, s2, p.kappa, p.mu_c, p.mu_s, p.v_s, p.alpha
 
 
 def surface_tyre_kind(surface: Any, *, ideal: bool = False) -> str:
