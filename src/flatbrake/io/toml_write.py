@@ -17,6 +17,7 @@ double, so ``tomllib.loads(dumps(d)) == d`` for every supported ``d``.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
@@ -36,6 +37,12 @@ def format_key(key: str) -> str:
     """A TOML key: bare when possible, else a quoted basic string."""
     if not isinstance(key, str):
         raise TypeError(f"TOML keys must be strings, got {key!r}")
+    return _format_key(key)
+
+
+@functools.lru_cache(maxsize=4096)
+def _format_key(key: str) -> str:
+    # a study writes the same few hundred keys for every run (its scenario's hash)
     return key if _BARE_KEY.fullmatch(key) else _string(key)  # fullmatch: ``$`` would let 'a\n' pass as bare
 
 
@@ -77,7 +84,13 @@ def format_value(value: Any) -> str:
     raise TypeError(f"cannot write {type(value).__name__} value {value!r} as TOML")
 
 
+#: Types that are never an array of tables (most values: checked before the Sequence/Mapping ABCs).
+_SCALARS = (bool, int, float, str)
+
+
 def _is_table_array(value: Any) -> bool:
+    if type(value) in _SCALARS:
+        return False
     return (
         isinstance(value, Sequence) and not isinstance(value, str) and len(value) > 0
         and all(isinstance(v, Mapping) for v in value)

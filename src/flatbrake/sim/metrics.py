@@ -21,8 +21,11 @@ road, each segment on its own surface.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -51,6 +54,7 @@ __all__ = [
     "lift_times",
     "mean_brake_torque",
     "mfdd",
+    "numpy_peaks",
     "peak_mu",
     "rear_lock_first",
     "slip_statistics",
@@ -363,12 +367,58 @@ def peak_mu(lugre: LuGreParams, vx: np.ndarray | float, fn: float, *, ideal: boo
     mu_peak, slip_peak : float or ndarray
         Peak force per unit load (-) and the practical slip where it occurs (-).
     """
-    from flatbrake.vehicle.tyre_spec import TyreSpec, surface_tyre_kind
+    from flatbrake.vehicle.tyre_spec import surface_tyre_kind
 
-    peak = TyreSpec(kind=surface_tyre_kind(lugre, ideal=ideal)).steady_peak(lugre, fn, vx)
+    tyre = _tyre_spec(surface_tyre_kind(lugre, ideal=ideal))
+    if _NUMPY_PEAKS.get():
+        from flatbrake.tyre.peak import steady_peak
+
+        v = np.atleast_1d(np.asarray(vx, dtype=float))
+        peak = steady_peak(lambda s: tyre.steady_mu(lugre, s, v, fn), v.size)
+    else:
+        peak = tyre.steady_peak(lugre, fn, vx)
     if np.ndim(vx) == 0:
         return float(peak.mu[0]), float(peak.slip[0])
     return peak.mu, peak.slip
+
+
+#: Set by :func:`numpy_peaks`: the peaks of the numpy peak finder instead of the compiled one.
+_NUMPY_PEAKS: contextvars.ContextVar[bool] = contextvars.ContextVar("numpy_peaks", default=False)
+
+
+@contextlib.contextmanager
+def numpy_peaks() -> Iterator[None]:
+    """Inside, :func:`peak_mu` and the physical limit take the LuGre peak from numpy's peak finder.
+
+    :func:`flatbrake.tyre.peak.steady_peak` over the full grid, as before the compiled peak
+    (``docs/metrics.md``, "Cost of the metrics"), which agrees with it to round-off only. For
+    numbers that become part of a scenario and must keep their last bit: the mu-jump
+    position of a Monte-Carlo case (a fraction of ``d_ideal``; the closed loop, with its
+    noise and lock logic, is sensitive to that bit).
+    """
+    token = _NUMPY_PEAKS.set(True)
+    try:
+        yield
+    finally:
+        _NUMPY_PEAKS.reset(token)
+
+
+def _grid_argmax(tyre: Any, surface: Any, fn: float, v: np.ndarray) -> np.ndarray:
+    if _NUMPY_PEAKS.get():
+        from flatbrake.tyre.peak import PEAK_SLIP_GRID
+
+        mu = np.broadcast_to(np.asarray(tyre.steady_mu(surface, PEAK_SLIP_GRID[:, None], v[None, :], fn),
+                                        dtype=float), (PEAK_SLIP_GRID.size, v.size))
+        return np.argmax(mu, axis=0)
+    return tyre.grid_argmax(surface, fn, v)
+
+
+@functools.lru_cache(maxsize=16)
+def _tyre_spec(kind: str) -> Any:
+    """The (frozen) :class:`~flatbrake.vehicle.tyre_spec.TyreSpec` of a kind, built and validated once."""
+    from flatbrake.vehicle.tyre_spec import TyreSpec
+
+    return TyreSpec(kind=kind)
 
 
 def _max_decel(v: np.ndarray, lugre: LuGreParams, plant: BrakingBody,
@@ -421,11 +471,11 @@ def _grid_branch(surfaces: Sequence[Any], loads: Sequence[float], ideal: bool) -
     The first step of :func:`flatbrake.tyre.peak.steady_peak` alone (no refinement).
     """
     from flatbrake.tyre.peak import PEAK_SLIP_GRID
-    from flatbrake.vehicle.tyre_spec import TyreSpec, surface_tyre_kind
+    from flatbrake.vehicle.tyre_spec import surface_tyre_kind
 
     def branch(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         v = np.maximum(np.asarray(v, dtype=float), 1e-6)
-        cols = [TyreSpec(kind=surface_tyre_kind(surface, ideal=ideal)).grid_argmax(surface, fn, v)
+        cols = [_grid_argmax(_tyre_spec(surface_tyre_kind(surface, ideal=ideal)), surface, fn, v)
                 for surface, fn in zip(surfaces, loads, strict=True)]
         i = np.stack(cols, axis=1)
         return PEAK_SLIP_GRID[i], i == PEAK_SLIP_GRID.size - 1

@@ -107,10 +107,11 @@ def _has_path(data: Mapping[str, Any], key: str) -> bool:
 def jump_start(data: Mapping[str, Any], case: Case) -> float:
     """Where the case's second road segment starts (m): ``jump_at`` x d_ideal on the first surface.
 
-    d_ideal of the case's speed, plant and first surface (``docs/metrics.md``); NaN without a
-    jump (none drawn, or the drawn surface is the first one).
+    d_ideal of the case's speed, plant and first surface (``docs/metrics.md``), with the numpy
+    peak finder (:func:`flatbrake.sim.metrics.numpy_peaks`); NaN without a jump (none drawn,
+    or the drawn surface is the first one).
     """
-    from flatbrake.sim.metrics import ideal_stopping_distance
+    from flatbrake.sim.metrics import ideal_stopping_distance, numpy_peaks
 
     first = data["road"]["segments"][0]["surface"]
     if not case.jump_surface or case.jump_surface == first:
@@ -118,7 +119,10 @@ def jump_start(data: Mapping[str, Any], case: Case) -> float:
     sc = scenario_of(data)
     road = sc.road.replace(segments=sc.road.segments[:1])
     ideal = sc.tyre.kind == "lugre-ideal"
-    d = ideal_stopping_distance(sc.v0, sc.plant, road, sc.surface_map(), ideal_tyre=ideal)
+    # the position is part of the case's scenario: the numpy peak finder keeps its last bit
+    # (the compiled one agrees to round-off only; the closed loop is sensitive to that bit)
+    with numpy_peaks():
+        d = ideal_stopping_distance(sc.v0, sc.plant, road, sc.surface_map(), ideal_tyre=ideal)
     return float(case.jump_at * d)
 
 
