@@ -145,3 +145,35 @@ def test_physical_limit_and_peak_slip_agree_with_the_reference_peak(monkeypatch:
     np.testing.assert_allclose(fast, slow, rtol=1e-13, atol=0.0)
     np.testing.assert_allclose(kp[0], kp_ref[0], rtol=4e-15)
     np.testing.assert_allclose(kp[1], kp_ref[1], rtol=0.0, atol=2e-6)
+
+
+def test_numpy_peaks_gives_the_numpy_peak_finder_bit_for_bit() -> None:
+    tyre, surface = TyreSpec(kind="lugre"), SURFACES["ice"]
+    v = np.linspace(0.5, 44.0, 37)
+    with M.numpy_peaks():
+        mu, slip = M.peak_mu(surface, v, 3500.0)
+    ref = _reference_peak(tyre, surface, 3500.0, v)
+    assert np.array_equal(mu, ref.mu) and np.array_equal(slip, ref.slip)
+    assert not M._NUMPY_PEAKS.get()  # only inside the block
+
+
+def test_mu_jump_position_of_a_case_keeps_its_last_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The jump is a fraction of d_ideal on the first surface: computed with the numpy peak finder."""
+    from flatbrake.experiments.studies import montecarlo as mc
+    from flatbrake.io.study import builtin_study_path, load_study
+
+    spec = load_study(builtin_study_path("robustness"))
+
+    def cases() -> list:  # 45 and 165: cases whose jump the compiled peak moves by 2.5e-16
+        return [j for i in (45, 165, 0) for j in mc.montecarlo_jobs(spec, 1, controllers=["flatness"],
+                                                                     start=i)]
+
+    jobs = cases()
+    assert all(len(j[1]["road"]["segments"]) == 2 for j in jobs[:2])
+    monkeypatch.setattr(TyreSpec, "steady_peak", lambda self, s, fn, vx: _reference_peak(
+        self, s, fn, np.atleast_1d(np.asarray(vx, dtype=float))))
+    monkeypatch.setattr(TyreSpec, "grid_argmax", lambda self, s, fn, vx: np.argmax(
+        self.steady_mu(s, PEAK_SLIP_GRID[:, None], np.atleast_1d(vx)[None, :], fn), axis=0))
+    ref = cases()
+    assert [j[1]["road"]["segments"] for j in jobs] == [j[1]["road"]["segments"] for j in ref]
+    assert [j[0] for j in jobs] == [j[0] for j in ref]  # run ids hash the whole scenario
