@@ -49,7 +49,7 @@ from flatbrake.control.base import MeasIndex
 from flatbrake.control.registry import step_by_tag
 from flatbrake.disk_cache import source_fingerprint
 from flatbrake.layout import Layout, Slot
-from flatbrake.vehicle.actuator import ActState, actuator_update
+from flatbrake.vehicle.actuator import ActParam, ActState, actuator_update
 from flatbrake.vehicle.plant import WHEEL_OUTPUTS
 from flatbrake.vehicle.registry import rate_by_tag, rhs_by_tag
 from flatbrake.vehicle.road import contact_blend, wheel_surfaces
@@ -142,6 +142,7 @@ FCLOCK = Layout("float run state", [
     Slot("T_LOCK", "s", math.nan, "first instant a wheel entered the locked mode (NaN before)"),
     Slot("RATE", "1/s", 0.0, "adaptive: the plant's rate bound, refreshed per sample and after events"),
     Slot("STIFF", "-", 0.0, "adaptive: 1 while the linearly implicit step is used"),
+    Slot("LU_HD", "s", 0.0, "adaptive: h d of the LU factors in ``lu`` (0: none for the current Jacobian)"),
 ], enum="FClock")
 FClock = FCLOCK.index
 
@@ -555,7 +556,7 @@ def _time_out(model: Any, state: Any, rec: Any, i: int) -> None:
     state.clock[Clock.STATUS] = Status.DONE
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _finite(x: Any) -> bool:
     """Whether every entry of the state is finite."""
     for j in range(x.shape[0]):
@@ -656,7 +657,7 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
             _time_out(model, state, rec, i)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _sense(model: Any, state: Any) -> None:
     """Sensor sample at the current step: fills ``meas`` and the pedal request."""
     iconf, fconf, pp, widx, table = model.iconf, model.fconf, model.pp, model.widx, model.table
@@ -702,6 +703,9 @@ JAC_EVERY = 10
 
 #: Smallest adaptive step (plant steps): below it a step is taken whatever its error.
 _H_MIN = 1e-6
+
+#: Error norm below which the next step grows by the cap 5 (0.9 err^(-1/3) >= 5).
+_ERR_GROW_MAX = (0.9 / 5.0) ** 3
 
 
 @register_jitable(inline="always")
@@ -759,6 +763,18 @@ def _dense_state(work: Any, h: float, th: float) -> None:
         xd[i] = _hermite(x0[i], k1[i], x1[i], k4[i], h, th)
 
 
+@register_jitable(inline="always")
+def _blend_at(model: Any, state: Any, xpos: float) -> None:
+    """Adaptive: the wheels' friction rows at the travelled distance ``xpos`` (blended where a contact
+    patch straddles a road boundary; the segments of the step start). A no-op on one-segment roads."""
+    if model.fconf[FConf.CONTACT_LENGTH] > 0.0 and model.seg_start.shape[0] > 1:
+        surf = state.surf
+        for w in range(surf.shape[0]):
+            surf[w] = model.seg_surf[state.wseg[w]]
+        contact_blend(xpos, model.offset, model.seg_start, model.seg_surf, state.wseg, surf, model.table,
+                      model.fconf[FConf.CONTACT_LENGTH], model.table.shape[0] - surf.shape[0])
+
+
 @register_jitable
 def _bs3(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) -> float:
     """One Bogacki-Shampine 3(2) step of ``hu`` plant steps from ``work[X_START]`` at ``u``.
@@ -787,6 +803,7 @@ def _bs3(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) -> f
             for i in range(nx):
                 xt[i] = x0[i] + h * (2.0 / 9.0 * k1[i] + 1.0 / 3.0 * k2[i] + 4.0 / 9.0 * k3[i])
         _torque_at(state.mbn, u + c * hu, j_lo, j_hi, ms)
+        _blend_at(model, state, xt[model.iconf[IConf.IX]])
         rhs_by_tag(model.ptag, model.pp, xt, ms, state.locked, model.table, state.surf, work[Work.K2 + stage],
                    wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ])
     state.clock[Clock.RHS_EVALS] += 3
@@ -852,6 +869,7 @@ def _jacobian(model: Any, state: Any, u: float, j_lo: int) -> None:
     ms = wwork[WWork.MB_STAGE]
     nx = x0.shape[0]
     _torque_at(state.mbn, u, j_lo, j_lo, ms)
+    _blend_at(model, state, x0[model.iconf[IConf.IX]])
     for j in range(nx):
         for i in range(nx):
             xt[i] = x0[i]
@@ -863,6 +881,7 @@ def _jacobian(model: Any, state: Any, u: float, j_lo: int) -> None:
         for i in range(nx):
             state.jac[i, j] = (kd[i] - k1[i]) / d
     state.clock[Clock.RHS_EVALS] += nx
+    state.fclock[FClock.LU_HD] = 0.0
 
 
 @register_jitable
@@ -883,11 +902,14 @@ def _ros23(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) ->
     nx = x0.shape[0]
     h = hu * fconf[FConf.DT]
     hd = h * _ROS_D
+    if hd != state.fclock[FClock.LU_HD]:  # W = I - h d J changed (new step or new Jacobian): factor it
+        for i in range(nx):
+            for j in range(nx):
+                lu[i, j] = (1.0 if i == j else 0.0) - hd * state.jac[i, j]
+        _lu(lu, piv)
+        state.fclock[FClock.LU_HD] = hd
     for i in range(nx):
-        for j in range(nx):
-            lu[i, j] = (1.0 if i == j else 0.0) - hd * state.jac[i, j]
         r1[i] = f0[i]
-    _lu(lu, piv)
     _lu_solve(lu, piv, r1)
     for stage in range(2):
         if stage == 0:
@@ -903,6 +925,7 @@ def _ros23(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) ->
                 r2[i] += r1[i]
                 xt[i] = x0[i] + h * r2[i]
         _torque_at(state.mbn, u + c * hu, j_lo, j_hi, ms)
+        _blend_at(model, state, xt[model.iconf[IConf.IX]])
         rhs_by_tag(model.ptag, model.pp, xt, ms, state.locked, model.table, state.surf,
                    f1 if stage == 0 else f2, wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ])
     state.clock[Clock.RHS_EVALS] += 2
@@ -938,7 +961,7 @@ def _try_step(model: Any, state: Any, u: float, hu: float, h_prop: float, j_lo: 
         h_prop = hu
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _actuator_nodes(model: Any, state: Any, n: int) -> None:
     """Advance the actuators over the ``n`` plant steps of the sample under the held command.
 
@@ -947,13 +970,29 @@ def _actuator_nodes(model: Any, state: Any, n: int) -> None:
     """
     ast, abuf = state.act, state.abuf
     mbn, u_cmd = state.mbn, state.u_cmd
-    state.act0[:] = ast
-    state.abuf0[:] = abuf
-    for j in range(n):
-        for w in range(ast.shape[0]):
-            a, b = actuator_update(model.ap, ast[w], abuf[w], u_cmd[w])
+    nw, ns = ast.shape
+    for w in range(nw):
+        for k in range(ns):
+            state.act0[w, k] = ast[w, k]
+        for k in range(abuf.shape[1]):
+            state.abuf0[w, k] = abuf[w, k]
+    # Without a delay line the update is a function of (state, command) only: once a step leaves
+    # the state unchanged, every later step of the sample repeats it.
+    still = model.ap[ActParam.N_DELAY] == 0.0
+    for w in range(nw):
+        aw = ast[w]
+        j = 0
+        while j < n:
+            y0, r0, p0 = aw[ActState.TORQUE], aw[ActState.RATE], aw[ActState.PTR]
+            a, b = actuator_update(model.ap, aw, abuf[w], u_cmd[w])
             mbn[0, j, w] = a
             mbn[1, j, w] = b
+            j += 1
+            if still and aw[ActState.TORQUE] == y0 and aw[ActState.RATE] == r0 and aw[ActState.PTR] == p0:
+                while j < n:
+                    mbn[0, j, w] = a
+                    mbn[1, j, w] = b
+                    j += 1
 
 
 @register_jitable
@@ -991,9 +1030,6 @@ def _step_start(model: Any, state: Any, rec: Any, i0: int, u: float, fresh: bool
     if fconf[FConf.CONTACT_LENGTH] > 0.0:
         contact_blend(x[iconf[IConf.IX]], model.offset, model.seg_start, model.seg_surf, state.wseg, surf,
                       model.table, fconf[FConf.CONTACT_LENGTH], model.table.shape[0] - nw)
-        for w in range(nw):
-            if surf[w] >= model.table.shape[0] - nw:  # a blended row, rewritten at every step
-                fresh = True
     for w in range(nw):
         if prev[w] != surf[w]:
             fresh = True
@@ -1029,25 +1065,6 @@ def _step_start(model: Any, state: Any, rec: Any, i0: int, u: float, fresh: bool
         wwork[WWork.TQ_START, w] = wwork[WWork.TQ, w]
 
 
-@register_jitable
-def _near_boundary(model: Any, state: Any, h: float) -> bool:
-    """Whether a wheel's contact patch (``sim`` contact length) may straddle a road boundary within ``h`` s.
-
-    Bound on the travel: ``vx h`` (the vehicle only slows down while braked) plus 1 mm.
-    """
-    x, half = state.x[model.iconf[IConf.IX]], 0.5 * model.fconf[FConf.CONTACT_LENGTH]
-    reach = abs(state.x[model.iconf[IConf.IVX]]) * h + 1e-3
-    starts = model.seg_start
-    for w in range(model.offset.shape[0]):
-        xw = x + model.offset[w]
-        seg = state.wseg[w]
-        if seg > 0 and xw - half < starts[seg]:
-            return True
-        if seg + 1 < starts.shape[0] and xw + half + reach >= starts[seg + 1]:
-            return True
-    return False
-
-
 @register_jitable(inline="always")
 def _step_size(model: Any, state: Any, u: float, u_brk: float, fresh: bool) -> tuple[float, float]:
     """The step to try from ``u`` (plant steps): the error control's proposal, capped by the stability of
@@ -1075,8 +1092,6 @@ def _step_size(model: Any, state: Any, u: float, u_brk: float, fresh: bool) -> t
     rate = fclock[FClock.RATE]
     if rate * hu * dt > BS3_STABLE and fclock[FClock.STIFF] == 0.0:
         hu = BS3_STABLE / (rate * dt)
-    if fconf[FConf.CONTACT_LENGTH] > 0.0 and _near_boundary(model, state, hu * dt):
-        u_brk = min(u_brk, math.floor(u) + 1.0)  # the blended friction is held over one plant step at most
     hu = max(hu, _H_MIN)
     if u + 1.1 * hu >= u_brk:
         return u_brk - u, hu
@@ -1166,6 +1181,7 @@ def _step_outputs(model: Any, state: Any, rec: Any, i0: int, u: float, hu: float
             break
         _dense_state(work, h, (jr - u) / hu)
         _torque_at(state.mbn, float(jr), j_lo, j_hi, ms)
+        _blend_at(model, state, work[Work.X_DENSE, iconf[IConf.IX]])
         _eval(model.ptag, model.pp, work[Work.X_DENSE], ms, state.locked, model.table, state.surf,
               work[Work.K_DENSE], fb, fn, tq)
         state.clock[Clock.RHS_EVALS] += 1
@@ -1173,6 +1189,7 @@ def _step_outputs(model: Any, state: Any, rec: Any, i0: int, u: float, hu: float
                 ms, True)
     for w in range(iconf[IConf.N_WHEELS]):
         fb[w], fn[w], tq[w] = wwork[WWork.FB_SAVE, w], wwork[WWork.FN_SAVE, w], wwork[WWork.TQ_SAVE, w]
+    _blend_at(model, state, x1[iconf[IConf.IX]])
 
 
 @register_jitable
@@ -1214,7 +1231,7 @@ def _adaptive_step(model: Any, state: Any, rec: Any, i0: int, n: int, u: float,
         clock[Clock.JAC_AGE] = 0
     hu, h_prop, err = _try_step(model, state, u, hu, h_prop, j_lo, stiff)
     clock[Clock.STEPS_OK] += 1
-    grow = 5.0 if not err > 0.0 else min(5.0, 0.9 * err ** (-1.0 / 3.0))
+    grow = 5.0 if not err > _ERR_GROW_MAX else 0.9 * err ** (-1.0 / 3.0)
     fclock[FClock.H_NEXT] = max(hu * grow, h_prop if hu < h_prop else 0.0) * dt
     u_end = u_brk if u + hu == u_brk or hu == u_brk - u else u + hu
     kind, wheel, th = _event(model, state, hu * dt)
@@ -1232,6 +1249,7 @@ def _adaptive_step(model: Any, state: Any, rec: Any, i0: int, n: int, u: float,
         _dense_state(work, hu * dt, th)
         for i in range(x.shape[0]):
             x[i] = work[Work.X_DENSE, i]
+        _blend_at(model, state, x[model.iconf[IConf.IX]])
         _adaptive_stop(model, state, rec, i0, n, u + th * hu, j_lo)
         return -1.0, True
     for i in range(x.shape[0]):
@@ -1284,7 +1302,7 @@ def _adaptive_sample(model: Any, state: Any, rec: Any) -> None:
         _time_out(model, state, rec, i0 + n - 1)
 
 
-@register_jitable
+@register_jitable(inline="always")
 def _period(model: Any, state: Any, rec: Any) -> None:
     """One controller period of the plant under the held command, by the run's method."""
     if model.iconf[IConf.METHOD] == Method.ADAPTIVE and state.clock[Clock.STATUS] == Status.RUNNING:
