@@ -556,7 +556,7 @@ def _time_out(model: Any, state: Any, rec: Any, i: int) -> None:
     state.clock[Clock.STATUS] = Status.DONE
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _finite(x: Any) -> bool:
     """Whether every entry of the state is finite."""
     for j in range(x.shape[0]):
@@ -657,7 +657,7 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
             _time_out(model, state, rec, i)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _sense(model: Any, state: Any) -> None:
     """Sensor sample at the current step: fills ``meas`` and the pedal request."""
     iconf, fconf, pp, widx, table = model.iconf, model.fconf, model.pp, model.widx, model.table
@@ -961,7 +961,7 @@ def _try_step(model: Any, state: Any, u: float, hu: float, h_prop: float, j_lo: 
         h_prop = hu
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _actuator_nodes(model: Any, state: Any, n: int) -> None:
     """Advance the actuators over the ``n`` plant steps of the sample under the held command.
 
@@ -1302,7 +1302,7 @@ def _adaptive_sample(model: Any, state: Any, rec: Any) -> None:
         _time_out(model, state, rec, i0 + n - 1)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _period(model: Any, state: Any, rec: Any) -> None:
     """One controller period of the plant under the held command, by the run's method."""
     if model.iconf[IConf.METHOD] == Method.ADAPTIVE and state.clock[Clock.STATUS] == Status.RUNNING:
