@@ -158,6 +158,38 @@ def test_xbs_finds_the_peak_when_the_wheel_passes_it() -> None:
     assert es[fe.EstState.CONF] == 1.0
 
 
+def test_the_model_follows_an_estimate_above_the_prior_low_passed_and_below_it_at_once() -> None:
+    # docs/friction-estimation.md §5: 1 + min(EXCESS, theta - 1), EXCESS the first-order lag of theta - 1
+    dt, t_up = 1e-3, 0.05
+    ep = _params(above_prior_time=t_up)
+    es = fe.estimator_initial_state(MP0)
+    es[fe.EstState.THETA] = 1.2
+    used = [fe.model_scale_core(es, ep, dt) for _ in range(100)]
+    n = np.arange(1, 101)
+    np.testing.assert_allclose(used, 1.0 + 0.2 * (1.0 - np.exp(-n * dt / t_up)), rtol=1e-12)
+    es[fe.EstState.THETA] = 1.05  # falling back towards the prior: never above the estimate
+    assert fe.model_scale_core(es, ep, dt) == 1.05
+    es[fe.EstState.THETA] = 0.3  # a road below the prior: at once, and the lag starts afresh above it
+    assert fe.model_scale_core(es, ep, dt) == 0.3 and es[fe.EstState.EXCESS] == 0.0
+    es[fe.EstState.THETA] = 1.2
+    first = 1.0 + 0.2 * (1.0 - math.exp(-dt / t_up))
+    assert fe.model_scale_core(es, ep, dt) == pytest.approx(first, rel=1e-12)
+    off = _params(above_prior_time=0.0)
+    assert fe.model_scale_core(es, off, dt) == 1.2
+
+
+def test_the_scaled_model_is_that_of_the_friction_scale_in_use() -> None:
+    ep = _params(above_prior_time=0.05)
+    es = fe.estimator_initial_state(MP0)
+    es[fe.EstState.THETA] = 1.5
+    es[fe.EstState.STARTED] = 1.0
+    theta = _step(es, ep, MP0, 25.0, 25.0 / 0.31, 0.0, True, True, 0.31, 0.0, False, 1e-3)
+    assert 1.0 < theta < 1.5 and es[fe.EstState.THETA] == 1.5
+    expect = np.empty(CONTROLLER_MODEL.size)
+    fe.scale_model_core(MP0, theta, True, expect)
+    np.testing.assert_array_equal(es[fe.ESTIMATOR_STATE.size:], expect)
+
+
 def test_estimator_parameters_are_checked() -> None:
     with pytest.raises(ParameterError, match="scale_min"):
         fe.FrictionEstimatorParams(scale_min=1.0, scale_max=1.0)

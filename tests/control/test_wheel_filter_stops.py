@@ -35,6 +35,17 @@ def test_wheel_speed_noise_stays_out_of_the_torque() -> None:
     assert abs(noisy["stopping_distance_m"] / no_band["stopping_distance_m"] - 1.0) < 1e-3
 
 
+def test_noise_on_a_road_better_than_the_prior_stays_out_of_the_torque() -> None:
+    # noisy-emergency-dry: the estimate jumps above the dry prior with the first noisy points past the
+    # slip gate; the model follows an estimate above the prior low-passed (docs/friction-estimation.md
+    # §5; measured 195.4 -> 102.5 N m/s), the stop within 0.1 %
+    s = _summary("noisy-emergency-dry", [])
+    at_once = _summary("noisy-emergency-dry", ["controller.params.estimator.above_prior_time=0"])
+    assert s["wheel_lock_time_s"] == 0.0
+    assert s["torque_modulation_nm_per_s"] < 0.6 * at_once["torque_modulation_nm_per_s"]
+    assert abs(s["stopping_distance_m"] / at_once["stopping_distance_m"] - 1.0) < 1e-3
+
+
 def test_lagging_brake_with_noise_does_not_lock_the_wheel() -> None:
     # the wheel filter's estimate stays below the reading of a decelerating wheel (docs/wheel-filter.md
     # §7): the inner loop sees the wheel fall over the peak behind the lagging brake and releases

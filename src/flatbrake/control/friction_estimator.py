@@ -139,6 +139,11 @@ class FrictionEstimatorParams(Params):
                              doc="xbs: relative rate at which the estimate rises towards the prior before "
                                  "the peak")
 
+    above_prior_time: float = param(0.05, unit="s", lo=0.0, hi=10.0,
+                                    doc="the controller's model follows an estimate above the prior (a "
+                                        "road better than the prior) low-passed over this time; below the "
+                                        "prior at once (0: at once above it too)")
+
     def check(self) -> None:
         if not self.scale_min < self.scale_max:
             raise ParameterError(f"{self._where('scale_min')} = {self.scale_min} must be below "
@@ -170,6 +175,7 @@ ESTIMATOR_SLOTS: tuple[Slot, ...] = (
     Slot("XBS_LEVEL", "-", 0.1, "share of the small-slip stiffness that marks the peak"),
     Slot("XBS_T", "s", 0.03, "memory of the slope regression"),
     Slot("XBS_PROBE", "1/s", 1.0, "relative rate of the estimate back towards the prior before the peak"),
+    Slot("EST_T_UP", "s", 0.0, "time constant of the model's friction scale above the prior (0: none)"),
 )
 #: The estimator's parameter block on its own (tests, :func:`estimator_step_core`).
 ESTIMATOR_PARAMS = Layout("friction estimator parameters", list(ESTIMATOR_SLOTS), enum="EstParam")
@@ -178,7 +184,7 @@ EstParam = ESTIMATOR_PARAMS.index
 #: The estimator's state; the scaled controller model (:data:`CONTROLLER_MODEL`) follows it.
 ESTIMATOR_STATE = Layout("friction estimator state", [
     Slot("STARTED", "-", 0.0, "0 before the first sample"),
-    Slot("THETA", "-", 1.0, "friction scale of the model used by the controller"),
+    Slot("THETA", "-", 1.0, "the estimated friction scale"),
     Slot("P", "-", 0.25, "RLS: variance of THETA"),
     Slot("NIS", "-", 0.0, "RLS: low-passed normalised squared innovation"),
     Slot("CONF", "-", 0.0, "confidence of the estimate, 0 (prior) to 1"),
@@ -195,6 +201,7 @@ ESTIMATOR_STATE = Layout("friction estimator state", [
     Slot("SLOPE", "-", 0.0, "xbs: extended braking stiffness dmu/dslip"),
     Slot("MU_HAT", "-", 0.0, "xbs: estimated peak friction coefficient"),
     Slot("H1_F", "-", 0.0, "rls: the regressor, the steady friction h1 at the measured slip, low-passed"),
+    Slot("EXCESS", "-", 0.0, "the model's scale above the prior: THETA - 1 low-passed over EST_T_UP"),
 ], enum="EstState", tail="the scaled controller model (CONTROLLER_MODEL)")
 EstState = ESTIMATOR_STATE.index
 _MODEL_AT = ESTIMATOR_STATE.size
@@ -223,6 +230,7 @@ def estimator_slot_values(road: str, p: FrictionEstimatorParams) -> dict[str, fl
         "XBS_LEVEL": p.xbs_level,
         "XBS_T": p.xbs_time,
         "XBS_PROBE": p.xbs_probe,
+        "EST_T_UP": p.above_prior_time,
     }
 
 
@@ -396,6 +404,26 @@ def xbs_core(es: Any, ep: Any, mp0: Any, vx: float, k: float, mu: float, mu_prio
     es[EstState.THETA] = min(max(theta, ep[EstParam.EST_SCALE_MIN]), ep[EstParam.EST_SCALE_MAX])
 
 
+@register_jitable(inline="always")
+def model_scale_core(es: Any, ep: Any, dt: float) -> float:
+    """The friction scale of the model the controller uses: the estimate, slower above the prior.
+
+    At or below the prior (``THETA <= 1``) the estimate as it is (a road that gives less is
+    believed at once); above it ``1 + min(EXCESS, THETA - 1)``, ``EXCESS`` the excess
+    ``THETA - 1`` low-passed over ``EST_T_UP`` (``docs/friction-estimation.md`` §5).
+    """
+    theta = es[EstState.THETA]
+    t_up = ep[EstParam.EST_T_UP]
+    if not t_up > 0.0:
+        return theta
+    if theta <= 1.0:
+        es[EstState.EXCESS] = 0.0
+        return theta
+    excess = es[EstState.EXCESS] + (1.0 - math.exp(-dt / t_up)) * (theta - 1.0 - es[EstState.EXCESS])
+    es[EstState.EXCESS] = excess
+    return 1.0 + min(excess, theta - 1.0)
+
+
 @register_jitable
 def estimator_step_core(es: Any, ep: Any, mp0: Any, vx: float, om: float, ax: float, ok: bool,
                         ok_ax: bool, re_k: float, mb_prev: float, braking: bool, a_prior: float,
@@ -422,6 +450,6 @@ def estimator_step_core(es: Any, ep: Any, mp0: Any, vx: float, om: float, ax: fl
             rls_core(es, ep, mp0, vx_f, k, mu, mu_prior, k_prior, a, lam, dt)
         else:
             xbs_core(es, ep, mp0, vx_f, k, mu, mu_prior, dt)
-    theta = es[EstState.THETA]
+    theta = model_scale_core(es, ep, dt)
     scale_model_core(mp0, theta, ep[EstParam.EST_SCALING] == 0.0, es[_MODEL_AT:])
     return theta
