@@ -152,6 +152,21 @@ def test_parameters_and_registry() -> None:
                                                                       (0.31, 0.31)))
 
 
+def test_the_jerk_estimate_is_slower_where_the_measurements_are_filtered() -> None:
+    # docs/feedback.md §3: a tone wheel (the wheel filter on) takes outer.filtered_derivative_time
+    from dataclasses import replace
+
+    from flatbrake.control.flatness_law import FlatnessParam
+
+    def t_d(env: ControllerEnv, params: dict) -> float:
+        return float(make_controller("flatness", params, env).compiled().params[FlatnessParam.T_D])
+
+    toothed = replace(ENV, teeth=48)
+    assert t_d(ENV, {}) == 0.02 and t_d(toothed, {}) == 0.05
+    assert t_d(toothed, {"wheel_filter": {"kind": "off"}}) == 0.02
+    assert t_d(ENV, {"wheel_filter": {"kind": "kalman"}, "outer": {"filtered_derivative_time": 0.03}}) == 0.03
+
+
 def test_ff_inner_holds_the_wheel_on_a_mismatch() -> None:
     res, df = _run("emergency-dry", "flatness-ff-inner", ("controller.params.model.mu_factor=1.1",))
     assert res.stopped and wheel_lock_time(res, 15 * KMH) == 0.0

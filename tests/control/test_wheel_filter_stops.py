@@ -46,6 +46,18 @@ def test_noise_on_a_road_better_than_the_prior_stays_out_of_the_torque() -> None
     assert abs(s["stopping_distance_m"] / at_once["stopping_distance_m"] - 1.0) < 1e-3
 
 
+def test_noisy_stop_modulates_at_most_twice_the_noise_free_one() -> None:
+    # the accelerometer's noise reaches the plan through the outer loop's jerk estimate; with
+    # filtered measurements its derivative time is 50 ms instead of 20 (docs/feedback.md §3;
+    # measured 102.5 -> 60.1 N m/s against 39.4 for the same stop with ideal sensors)
+    noisy = _summary("noisy-emergency-dry", [])
+    ideal = _summary("emergency-dry", [])
+    fast = _summary("noisy-emergency-dry", ["controller.params.outer.filtered_derivative_time=0.02"])
+    assert noisy["torque_modulation_nm_per_s"] <= 2.0 * ideal["torque_modulation_nm_per_s"]
+    assert noisy["torque_modulation_nm_per_s"] < 0.7 * fast["torque_modulation_nm_per_s"]
+    assert noisy["distance_ratio"] <= 1.05 and noisy["wheel_lock_time_s"] == 0.0
+
+
 def test_lagging_brake_with_noise_does_not_lock_the_wheel() -> None:
     # the wheel filter's estimate stays below the reading of a decelerating wheel (docs/wheel-filter.md
     # §7): the inner loop sees the wheel fall over the peak behind the lagging brake and releases

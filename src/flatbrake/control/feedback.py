@@ -130,6 +130,10 @@ class OuterLoopParams(Params):
     derivative_time: float = param(0.02, unit="s", lo=0.0, lo_open=True, hi=1.0,
                                    doc="time constant of the filtered derivative of the measured "
                                        "acceleration (jerk estimate)")
+    filtered_derivative_time: float = param(0.05, unit="s", lo=0.0, lo_open=True, hi=1.0,
+                                            doc="the same where the controller filters its measurements "
+                                                "(a tone wheel: the wheel filter on), against the "
+                                                "accelerometer's noise (docs/feedback.md §3)")
 
     @property
     def kind_code(self) -> int:

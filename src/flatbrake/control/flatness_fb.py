@@ -18,7 +18,7 @@ from flatbrake.control.friction_estimator import FrictionEstimatorParams
 from flatbrake.control.limiter import LimiterParams, StopParams
 from flatbrake.control.model import ControllerModelParams
 from flatbrake.control.shaping import ShapingFilterParams
-from flatbrake.control.wheel_filter import WheelFilterParams
+from flatbrake.control.wheel_filter import WheelFilterParams, filter_on
 from flatbrake.params import Params
 
 __all__ = [
@@ -112,4 +112,4 @@ class FlatnessController(FlatnessBaseController):
 
     def loop_values(self) -> dict[str, float]:
         p: FlatnessParams = self.params  # type: ignore[assignment]
-        return loop_values(p.inner, p.outer, p.switch)
+        return loop_values(p.inner, p.outer, p.switch, filter_on(p.wheel_filter, self.env.teeth))

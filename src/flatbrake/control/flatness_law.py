@@ -861,8 +861,13 @@ def plan_values(p: Any, env: ControllerEnv) -> dict[str, float]:
     }
 
 
-def loop_values(inner: InnerLoopParams, outer: OuterLoopParams, switch: SwitchParams) -> dict[str, float]:
-    """The :data:`LOOP_SLOTS` of the three loop groups; the commanded flag at the measured speed."""
+def loop_values(inner: InnerLoopParams, outer: OuterLoopParams, switch: SwitchParams,
+                filtered: bool = False) -> dict[str, float]:
+    """The :data:`LOOP_SLOTS` of the three loop groups; the commanded flag at the measured speed.
+
+    ``filtered``: the controller filters its measurements (the wheel filter runs), so the jerk
+    estimate takes ``outer.filtered_derivative_time``.
+    """
     g, tc = outer_gains(outer)
     return {
         "PLANNED_SPEED": 0.0,
@@ -873,7 +878,7 @@ def loop_values(inner: InnerLoopParams, outer: OuterLoopParams, switch: SwitchPa
         "G_J": g[0], "G_A": g[1], "G_V": g[2], "G_I": g[3],
         "T_C": tc,
         "POLE": outer.pole,
-        "T_D": outer.derivative_time,
+        "T_D": outer.filtered_derivative_time if filtered else outer.derivative_time,
         "SW_KIND": switch.kind_code,
         "OFF_LEVEL": switch.off_level,
         "ON_LEVEL": switch.on_level,

@@ -57,6 +57,7 @@ __all__ = [
     "WheelFilterParams",
     "accel_filter_step",
     "filter_measurements",
+    "filter_on",
     "filter_params",
     "filter_state",
     "kalman2_start",
@@ -182,6 +183,11 @@ SPEED_FILTER_STATE = Layout("speed-filter state", [
 SFState = SPEED_FILTER_STATE.index
 
 
+def filter_on(p: WheelFilterParams, teeth: int) -> bool:
+    """Whether the filter runs: ``kind = "kalman"``, or ``"auto"`` with a tone wheel (``teeth > 0``)."""
+    return p.kind == "kalman" or (p.kind == "auto" and teeth > 0)
+
+
 def pack_wheel_filter(p: WheelFilterParams, dt: float, teeth: int = 0, inertia: float = 0.0) -> np.ndarray:
     """The :data:`WHEEL_FILTER_PARAMS` block of ``p`` for sample time ``dt`` (s).
 
@@ -189,7 +195,7 @@ def pack_wheel_filter(p: WheelFilterParams, dt: float, teeth: int = 0, inertia: 
     wheel's nominal J (kg m^2) for ``torque_input``; without it (or 0: unknown) the filter
     has no input model and ``d`` is the wheel acceleration.
     """
-    on = p.kind == "kalman" or (p.kind == "auto" and teeth > 0)
+    on = filter_on(p, teeth)
     r = p.noise ** 2 * dt  # spectral density of the reading noise
     q_a = p.accel_bandwidth ** 4 * p.accel_noise ** 2 * dt if on else 0.0
     q = p.bandwidth ** 4 * r
