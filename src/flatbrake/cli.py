@@ -519,6 +519,19 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     OUT/plots.png and OUT/scenario.toml (the resolved scenario: --scenario OUT/scenario.toml
     replays the run); prints the summary, and a warning when the run did not stop.
     """
+    from flatbrake.report.plot_worker import start_plot_worker
+
+    # matplotlib is imported and the plot drawn by a child process while this one simulates
+    plotter = None if no_plot else start_plot_worker()
+    try:
+        _simulate(scenario, controller, overrides, out, no_plot, record_rate, series_format, quiet, plotter)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+def _simulate(scenario: str, controller: str | None, overrides: tuple[str, ...], out: Path, no_plot: bool,
+              record_rate: float | None, series_format: str, quiet: bool, plotter: Any) -> None:
     from flatbrake.experiments.run import load_scenario, run_scenario, scenario_toml
     from flatbrake.experiments.summary import summary
     from flatbrake.report.run_files import RUN_KEY, record_step, run_metadata, series_file, write_outputs
@@ -536,7 +549,7 @@ def simulate_cmd(scenario: str, controller: str | None, overrides: tuple[str, ..
     meta["series"] = {"file": series_file(series_format), "rate_hz": recorded_hz / (step or 1),
                       "dtype": "float64" if step is None else "float32"}
     write_outputs(result, {**metrics, RUN_KEY: meta}, out, plots=not no_plot, scenario_toml=text,
-                  record_step=step, series_format=series_format)
+                  record_step=step, series_format=series_format, plotter=plotter)
     if not quiet:
         click.echo(f"scenario {sc.name}, controller {sc.controller.name}")
         click.echo(format_summary(metrics))

@@ -119,7 +119,9 @@ def _write_series(result: Any, folder: Path, step: int | None, series_format: st
 
 
 def _write_all(result: Any, summary: Mapping[str, Any], folder: Path, *, plots: bool,
-               scenario_toml: str | None, step: int | None, series_format: str) -> list[str]:
+               scenario_toml: str | None, step: int | None, series_format: str,
+               plotter: Any = None) -> list[str]:
+    drawing = plots and plotter is not None and plotter.submit(result, folder / "plots.png")
     names = [_write_series(result, folder, step, series_format)]
     # allow_nan=False: a NaN that slipped through fails here instead of writing invalid JSON
     text = json.dumps(dict(summary), indent=2, allow_nan=False)
@@ -129,16 +131,17 @@ def _write_all(result: Any, summary: Mapping[str, Any], folder: Path, *, plots: 
         (folder / SCENARIO_FILE).write_text(scenario_toml, encoding="utf-8")
         names.append(SCENARIO_FILE)
     if plots:
-        from flatbrake.report.plots import DPI, plot_result
+        if not (drawing and plotter.finish()):
+            from flatbrake.report.plots import DPI, plot_result
 
-        plot_result(result).savefig(folder / "plots.png", dpi=DPI)
+            plot_result(result).savefig(folder / "plots.png", dpi=DPI)
         names.append("plots.png")
     return names
 
 
 def write_outputs(result: Any, summary: Mapping[str, Any], out_dir: str | Path, *,
                   plots: bool = True, scenario_toml: str | None = None, record_step: int | None = None,
-                  series_format: str = "csv") -> Path:
+                  series_format: str = "csv", plotter: Any = None) -> Path:
     """Write ``timeseries.csv``, ``summary.json``, ``plots.png`` and ``scenario.toml`` into ``out_dir``.
 
     ``plots.png`` only with ``plots``, ``scenario.toml`` only when ``scenario_toml`` (the
@@ -146,7 +149,9 @@ def write_outputs(result: Any, summary: Mapping[str, Any], out_dir: str | Path, 
     (``record_step`` None), or every ``record_step``-th and the last in float32
     (:meth:`SimulationResult.decimated <flatbrake.sim.result.SimulationResult.decimated>`);
     as ``timeseries.csv`` or, with ``series_format="parquet"``, ``timeseries.parquet``. The
-    plot is always drawn from the full result. The folder rule of :mod:`flatbrake.report.out_dir`:
+    plot is always drawn from the full result, by ``plotter`` (a started
+    :class:`~flatbrake.report.plot_worker.PlotWorker`) while the other files are written if one
+    is given, else (or if it fails) in this process. The folder rule of :mod:`flatbrake.report.out_dir`:
     written in a temporary folder next to ``out_dir`` first; a new ``out_dir`` is that
     folder renamed, in an existing one each file is replaced atomically and the files of
     :data:`OUTPUT_FILES` this run does not write are removed; other files are left alone.
@@ -160,4 +165,5 @@ def write_outputs(result: Any, summary: Mapping[str, Any], out_dir: str | Path, 
     series_file(series_format)  # an unknown format is an error before anything is written
     return write_folder(out_dir, lambda folder: _write_all(result, summary, folder, plots=plots,
                                                            scenario_toml=scenario_toml, step=record_step,
-                                                           series_format=series_format), OUTPUT_FILES)
+                                                           series_format=series_format, plotter=plotter),
+                        OUTPUT_FILES)
