@@ -104,10 +104,9 @@ def start_plot_worker() -> PlotWorker | None:
 
 def main() -> int:
     """The child: import the plotting code first, then draw what arrives on standard input."""
-    from matplotlib.figure import Figure  # noqa: F401 - imported while the parent simulates
-
     from flatbrake.report.plots import DPI, plot_result
 
+    _warm_up()
     data = sys.stdin.buffer.read()
     if not data:
         return 0
@@ -117,5 +116,23 @@ def main() -> int:
     return 0
 
 
+def _warm_up() -> None:
+    """Draw a small figure with text and math text first: the fonts and the math-text parser load
+    while the parent still simulates, not after."""
+    import io
+
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1.0, 1.0))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], label=r"$r_e\Omega$ $-dv_x/dt$ $M_b$")
+    ax.set_xlabel("time (s)")
+    ax.legend(loc="upper right", fontsize="small")
+    fig.suptitle("warm-up")
+    fig.savefig(io.BytesIO(), format="png", dpi=20)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stderr.flush()
+    os._exit(code)  # the file is written and closed; skip the interpreter's teardown
