@@ -369,14 +369,8 @@ def peak_mu(lugre: LuGreParams, vx: np.ndarray | float, fn: float, *, ideal: boo
     """
     from flatbrake.vehicle.tyre_spec import surface_tyre_kind
 
-    tyre = _tyre_spec(surface_tyre_kind(lugre, ideal=ideal))
-    if _NUMPY_PEAKS.get():
-        from flatbrake.tyre.peak import steady_peak
-
-        v = np.atleast_1d(np.asarray(vx, dtype=float))
-        peak = steady_peak(lambda s: tyre.steady_mu(lugre, s, v, fn), v.size)
-    else:
-        peak = tyre.steady_peak(lugre, fn, vx)
+    peak = _tyre_spec(surface_tyre_kind(lugre, ideal=ideal)).steady_peak(lugre, fn, vx,
+                                                                         compiled=not _NUMPY_PEAKS.get())
     if np.ndim(vx) == 0:
         return float(peak.mu[0]), float(peak.slip[0])
     return peak.mu, peak.slip
@@ -401,16 +395,6 @@ def numpy_peaks() -> Iterator[None]:
         yield
     finally:
         _NUMPY_PEAKS.reset(token)
-
-
-def _grid_argmax(tyre: Any, surface: Any, fn: float, v: np.ndarray) -> np.ndarray:
-    if _NUMPY_PEAKS.get():
-        from flatbrake.tyre.peak import PEAK_SLIP_GRID
-
-        mu = np.broadcast_to(np.asarray(tyre.steady_mu(surface, PEAK_SLIP_GRID[:, None], v[None, :], fn),
-                                        dtype=float), (PEAK_SLIP_GRID.size, v.size))
-        return np.argmax(mu, axis=0)
-    return tyre.grid_argmax(surface, fn, v)
 
 
 @functools.lru_cache(maxsize=16)
@@ -475,7 +459,9 @@ def _grid_branch(surfaces: Sequence[Any], loads: Sequence[float], ideal: bool) -
 
     def branch(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         v = np.maximum(np.asarray(v, dtype=float), 1e-6)
-        cols = [_grid_argmax(_tyre_spec(surface_tyre_kind(surface, ideal=ideal)), surface, fn, v)
+        compiled = not _NUMPY_PEAKS.get()
+        cols = [_tyre_spec(surface_tyre_kind(surface, ideal=ideal)).grid_argmax(surface, fn, v,
+                                                                              compiled=compiled)
                 for surface, fn in zip(surfaces, loads, strict=True)]
         i = np.stack(cols, axis=1)
         return PEAK_SLIP_GRID[i], i == PEAK_SLIP_GRID.size - 1

@@ -448,29 +448,31 @@ class TyreSpec(Params):
     def _peak_mu(self, surface: Any, fn: float, vx: float) -> float:
         return float(steady_peak(lambda s: self.steady_mu(surface, s, vx, fn)).mu)
 
-    def steady_peak(self, surface: Any, fn: float, vx: ArrayLike) -> SteadyPeak:
+    def steady_peak(self, surface: Any, fn: float, vx: ArrayLike, *, compiled: bool = True) -> SteadyPeak:
         """Peak of the steady characteristic at each speed of ``vx`` (m/s), arrays of ``vx``'s length.
 
         All speeds are searched together (:func:`~flatbrake.tyre.peak.steady_peak` with one
         curve per speed); the steady-state kinds do not depend on the speed. The LuGre kinds
         use the compiled twin :func:`~flatbrake.tyre.peak.lumped_steady_peak` (same algorithm,
-        equal to round-off: ``docs/metrics.md``, "Cost of the metrics").
+        equal to round-off: ``docs/metrics.md``, "Cost of the metrics") unless ``compiled`` is
+        false.
         """
         v = np.atleast_1d(np.asarray(vx, dtype=float))
         if v.ndim != 1:
             raise ParameterError(f"vx must be a float or a 1-D array of speeds, got shape {v.shape}")
-        if self.has_state:  # the lumped closed form, compiled (the same algorithm, one speed at a time)
+        if self.has_state and compiled:  # the lumped closed form (the same algorithm, one speed at a time)
             self.check_surface(surface)
             return lumped_steady_peak(v, *self._lumped_args(surface, fn))
         return steady_peak(lambda s: self.steady_mu(surface, s, v, fn), v.size)
 
-    def grid_argmax(self, surface: Any, fn: float, vx: ArrayLike) -> np.ndarray:
+    def grid_argmax(self, surface: Any, fn: float, vx: ArrayLike, *, compiled: bool = True) -> np.ndarray:
         """Index into :data:`~flatbrake.tyre.peak.PEAK_SLIP_GRID` of the grid maximum at each speed.
 
-        The first step of :meth:`steady_peak` alone (no refinement); shape ``(len(vx),)``.
+        The first step of :meth:`steady_peak` alone (no refinement); shape ``(len(vx),)``;
+        ``compiled`` as there.
         """
         v = np.atleast_1d(np.asarray(vx, dtype=float))
-        if self.has_state:
+        if self.has_state and compiled:
             self.check_surface(surface)
             return lumped_grid_argmax(v, *self._lumped_args(surface, fn))
         grid = PEAK_SLIP_GRID[:, None]
