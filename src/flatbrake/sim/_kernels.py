@@ -574,6 +574,19 @@ def _diverged(model: Any, state: Any, rec: Any, i: int) -> None:
     state.clock[Clock.STATUS] = Status.DONE
 
 
+@register_jitable(inline="always")
+def _blend_at(model: Any, state: Any, xpos: float) -> None:
+    """The wheels' friction rows at the travelled distance ``xpos``: each wheel's segment row (the
+    segments as :func:`wheel_surfaces` last set them), blended where a contact patch straddles a
+    road boundary (:func:`contact_blend`). A no-op without a contact length or on one-segment roads."""
+    if model.fconf[FConf.CONTACT_LENGTH] > 0.0 and model.seg_start.shape[0] > 1:
+        surf = state.surf
+        for w in range(surf.shape[0]):
+            surf[w] = model.seg_surf[state.wseg[w]]
+        contact_blend(xpos, model.offset, model.seg_start, model.seg_surf, state.wseg, surf, model.table,
+                      model.fconf[FConf.CONTACT_LENGTH], model.table.shape[0] - surf.shape[0])
+
+
 @register_jitable
 def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
     """Advance the run by up to ``n`` plant steps under the held controller torque.
@@ -612,9 +625,7 @@ def _plant_steps(model: Any, state: Any, rec: Any, n: int) -> None:
             _hold_step(model, state, rec, i, record_now)
             continue
         wheel_surfaces(x[iconf[IConf.IX]], offset, seg_start, seg_surf, wseg, surf)
-        if fconf[FConf.CONTACT_LENGTH] > 0.0:
-            contact_blend(x[iconf[IConf.IX]], offset, seg_start, seg_surf, wseg, surf, table,
-                          fconf[FConf.CONTACT_LENGTH], table.shape[0] - nw)
+        _blend_at(model, state, x[iconf[IConf.IX]])
         _eval(ptag, pp, x, ma, locked, table, surf, k1, fb, fn, tq)
         clock[Clock.RHS_EVALS] += 1
         released = False
@@ -761,18 +772,6 @@ def _dense_state(work: Any, h: float, th: float) -> None:
     k1, k4 = work[Work.K1], work[Work.K4]
     for i in range(x0.shape[0]):
         xd[i] = _hermite(x0[i], k1[i], x1[i], k4[i], h, th)
-
-
-@register_jitable(inline="always")
-def _blend_at(model: Any, state: Any, xpos: float) -> None:
-    """Adaptive: the wheels' friction rows at the travelled distance ``xpos`` (blended where a contact
-    patch straddles a road boundary; the segments of the step start). A no-op on one-segment roads."""
-    if model.fconf[FConf.CONTACT_LENGTH] > 0.0 and model.seg_start.shape[0] > 1:
-        surf = state.surf
-        for w in range(surf.shape[0]):
-            surf[w] = model.seg_surf[state.wseg[w]]
-        contact_blend(xpos, model.offset, model.seg_start, model.seg_surf, state.wseg, surf, model.table,
-                      model.fconf[FConf.CONTACT_LENGTH], model.table.shape[0] - surf.shape[0])
 
 
 @register_jitable
@@ -1027,9 +1026,7 @@ def _step_start(model: Any, state: Any, rec: Any, i0: int, u: float, fresh: bool
     nw = iconf[IConf.N_WHEELS]
     surf, prev = state.surf, wwork[WWork.SURF_PREV]
     wheel_surfaces(x[iconf[IConf.IX]], model.offset, model.seg_start, model.seg_surf, state.wseg, surf)
-    if fconf[FConf.CONTACT_LENGTH] > 0.0:
-        contact_blend(x[iconf[IConf.IX]], model.offset, model.seg_start, model.seg_surf, state.wseg, surf,
-                      model.table, fconf[FConf.CONTACT_LENGTH], model.table.shape[0] - nw)
+    _blend_at(model, state, x[iconf[IConf.IX]])
     for w in range(nw):
         if prev[w] != surf[w]:
             fresh = True
