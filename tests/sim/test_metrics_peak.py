@@ -136,9 +136,9 @@ def test_physical_limit_and_peak_slip_agree_with_the_reference_peak(monkeypatch:
     speeds = (12.0, 27.7, 44.4)
     fast = [M.ideal_stopping_distance(v, car, r, surfaces) for r in roads for v in speeds]
     kp = M.peak_mu(surfaces["dry"], np.linspace(1e-3, 44.0, 200), car.normal_load)
-    monkeypatch.setattr(TyreSpec, "steady_peak", lambda self, s, fn, vx: _reference_peak(
+    monkeypatch.setattr(TyreSpec, "steady_peak", lambda self, s, fn, vx, compiled=True: _reference_peak(
         self, s, fn, np.atleast_1d(np.asarray(vx, dtype=float))))
-    monkeypatch.setattr(TyreSpec, "grid_argmax", lambda self, s, fn, vx: np.argmax(
+    monkeypatch.setattr(TyreSpec, "grid_argmax", lambda self, s, fn, vx, compiled=True: np.argmax(
         self.steady_mu(s, PEAK_SLIP_GRID[:, None], np.atleast_1d(vx)[None, :], fn), axis=0))
     slow = [M.ideal_stopping_distance(v, car, r, surfaces) for r in roads for v in speeds]
     kp_ref = M.peak_mu(surfaces["dry"], np.linspace(1e-3, 44.0, 200), car.normal_load)
@@ -170,9 +170,9 @@ def test_mu_jump_position_of_a_case_keeps_its_last_bit(monkeypatch: pytest.Monke
 
     jobs = cases()
     assert all(len(j[1]["road"]["segments"]) == 2 for j in jobs[:2])
-    monkeypatch.setattr(TyreSpec, "steady_peak", lambda self, s, fn, vx: _reference_peak(
+    monkeypatch.setattr(TyreSpec, "steady_peak", lambda self, s, fn, vx, compiled=True: _reference_peak(
         self, s, fn, np.atleast_1d(np.asarray(vx, dtype=float))))
-    monkeypatch.setattr(TyreSpec, "grid_argmax", lambda self, s, fn, vx: np.argmax(
+    monkeypatch.setattr(TyreSpec, "grid_argmax", lambda self, s, fn, vx, compiled=True: np.argmax(
         self.steady_mu(s, PEAK_SLIP_GRID[:, None], np.atleast_1d(vx)[None, :], fn), axis=0))
     ref = cases()
     assert [j[1]["road"]["segments"] for j in jobs] == [j[1]["road"]["segments"] for j in ref]
