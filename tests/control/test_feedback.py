@@ -174,4 +174,7 @@ def test_one_peak_search_gives_the_peak_ratio_of_the_separate_cores() -> None:
         a_max, vr_peak = peak_core(vx, mp)
         assert a_max == decel_max_core(vx, mp) and vr_peak == peak_slip_velocity_core(vx, mp)
         for vr in (-0.1, 0.0, 0.3, 1.0, 3.0):
-            assert peak_ratio_at_core(vx, vr, mp, a_max, vr_peak) == peak_ratio_core(vx, vr, mp)
+            # equal up to the last bits: the compiler may evaluate the peak search inlined
+            # into peak_ratio_core with another rounding than the stand-alone peak_core
+            assert peak_ratio_at_core(vx, vr, mp, a_max, vr_peak) == pytest.approx(
+                peak_ratio_core(vx, vr, mp), rel=1e-14, abs=0.0)

@@ -182,12 +182,12 @@ def _first_slope_zero(r: float, mp: np.ndarray) -> tuple[float, bool]:
             break
         dw = sliding_slope_dw(w, mu_c, mu_s, alpha)
         wn = w - fw / dw if dw > 0.0 else -1.0
+        if abs(wn - w) <= _XTOL * (1.0 + w):
+            w = wn
+            break
         if not (lo < wn < hi):
             wn = 0.5 * (lo + hi)
-        done = abs(wn - w) <= _XTOL * (1.0 + w)
         w = wn
-        if done:
-            break
     return mp[ModelIndex.V_S] * w ** (1.0 / alpha), True
 
 
@@ -258,12 +258,12 @@ def solve_slip_velocity_core(vx: float, z: float, zdot: float, mp: np.ndarray,
         else:
             break
         xn = x - fx / dfx if dfx > 0.0 else math.nan
+        if abs(xn - x) <= _XTOL * (1.0 + abs(x)):
+            x = xn
+            break
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
-        done = abs(xn - x) <= _XTOL * (1.0 + abs(x))
         x = xn
-        if done:
-            break
     return x, _F_INSIDE
 
 
@@ -318,7 +318,10 @@ def _peak_slip(vx: float, mp: np.ndarray) -> tuple[float, int]:
     """Slip velocity of the first peak of ``z_ss(vr)`` at ``vx``, or ``(vx, _LOCK)``.
 
     ``dz_ss/dvr = 0`` where ``P(vr) = kappa vx / s0``; ``ln P`` is strictly concave in ``w``,
-    so the first root lies in ``(0, W_P]``: bracketed Newton on ``ln P`` in ``w``.
+    so the first root lies in ``(0, W_P]``. In ``u = ln w``,
+    ``ln P = ln(v_s Delta alpha) + (1 + 1/alpha) u - w - 2 ln g`` is nearly linear for small
+    ``w`` (``g -> mu_s``): Newton in ``u`` from the root of that asymptote, bracketed in ``w``
+    (``docs/controller-model.md``, the peak of the steady characteristic).
     """
     c = mp[ModelIndex.KAPPA] * vx / mp[ModelIndex.S0]
     if c <= 0.0:
@@ -329,26 +332,39 @@ def _peak_slip(vx: float, mp: np.ndarray) -> tuple[float, int]:
     mu_s = mp[ModelIndex.MU_S]
     v_s = mp[ModelIndex.V_S]
     alpha = mp[ModelIndex.ALPHA]
-    lnc = math.log(c)
+    d = mu_s - mu_c
+    e1 = 1.0 + 1.0 / alpha
+    # F(u) = ln P(e^u) - ln c
+    f0 = math.log(v_s * d * alpha) - math.log(c)
     lo = 0.0
     hi = mp[ModelIndex.W_P]
-    w = 0.5 * hi
+    u = (2.0 * math.log(mu_s) - f0) / e1
+    w = math.exp(u)
+    if not (lo < w < hi):
+        w = 0.5 * hi
+        u = math.log(w)
     for _ in range(_MAX_ITER):
-        fw = math.log(peak_function(w, mu_c, mu_s, v_s, alpha)) - lnc
-        if fw > 0.0:
+        e = math.exp(-w)
+        g = mu_c + d * e
+        fu = f0 + e1 * u - w - 2.0 * math.log(g)
+        if fu > 0.0:
             hi = w
-        elif fw < 0.0:
+        elif fu < 0.0:
             lo = w
         else:
             break
-        wn = w - fw / log_peak_function_dw(w, mu_c, mu_s, alpha)
+        dfu = e1 - w + 2.0 * d * w * e / g
+        un = u - fu / dfu if dfu > 0.0 else math.nan
+        if abs(un - u) * w <= _XTOL * (1.0 + w):
+            u = un
+            break
+        wn = math.exp(un)
         if not (lo < wn < hi):
             wn = 0.5 * (lo + hi)
-        done = abs(wn - w) <= _XTOL * (1.0 + w)
+            un = math.log(wn)
         w = wn
-        if done:
-            break
-    s = v_s * w ** (1.0 / alpha)
+        u = un
+    s = v_s * math.exp(u / alpha)
     if s >= vx:
         return vx, _LOCK
     return s, _PEAK

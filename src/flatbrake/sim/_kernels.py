@@ -1338,6 +1338,7 @@ def run_compiled(model: Any, state: Any, rec: Any, ctag: Any, cparams: Any, csta
     kernel is specialised per controller (see there).
     """
     m, s, r = _unmanaged_tuples(model, state, rec)
+    cparams, cstate = _unmanaged(cparams), _unmanaged(cstate)
     fconf = m.fconf
     meas, u_cmd, outs, clock, fclock = s.meas, s.u_cmd, s.outs, s.clock, s.fclock
     dtc = fconf[FConf.DT_CONTROL]
