@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from matplotlib.figure import Figure
 
 from flatbrake.constants import G
@@ -51,7 +52,8 @@ def test_branch_figure_marks_the_end_of_the_branch_at_zero_slope() -> None:
                 z = float(z_label.split("=")[1].split()[0]) * fl.max_decel(20.0, m) / m.k_acc
         assert z is not None
         assert abs(float(fl.partials(20.0, vr, z, m)[1])) < 0.02  # slope ~ 0 at the marker
-        assert f == float(fl.zdot_function(20.0, vr, z, m))
+        # z is rebuilt from the label's rounded fraction
+        assert f == pytest.approx(float(fl.zdot_function(20.0, vr, z, m)), rel=1e-12)
 
 
 def test_filter_vs_polynomial_figure_loses_the_same_speed() -> None:

@@ -39,8 +39,6 @@ from numpy.typing import ArrayLike
 from flatbrake.control.model import (
     ControllerModelParams,
     ModelIndex,
-    log_peak_function_dw,
-    peak_function,
     sliding_slope,
     sliding_slope_dw,
     stribeck_w,
