@@ -35,6 +35,7 @@ controllers' behaviour before the filter), and the acceleration estimate is NaN.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -219,12 +220,14 @@ def pack_wheel_filter(p: WheelFilterParams, dt: float, teeth: int = 0, inertia: 
     )
 
 
+@functools.lru_cache(maxsize=256)
 def steady_covariance(q: float, sigma2: float, dt: float) -> tuple[float, float, float]:
     """``(P11, P12, P22)`` of the steady filter (after the update), by the Riccati recursion.
 
     The filter starts from it: at the first samples it already weighs a reading as it will
     later (an uninformed start would take the differences of the first noisy readings for
-    the acceleration).
+    the acceleration). A pure function of its three numbers, kept for the last 256 of them
+    (the recursion takes about a millisecond; a campaign builds one filter per run).
     """
     p11, p12, p22 = sigma2, 0.0, ALPHA_PRIOR ** 2
     for _ in range(200000):
