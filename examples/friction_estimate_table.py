@@ -23,6 +23,9 @@ STOPS = ("emergency-dry", "emergency-wet", "emergency-snow", "emergency-ice", "m
 def convergence(sc, res) -> list[tuple[str, float, float]]:  # type: ignore[no-untyped-def]
     """``(event, time to stay within 5 %, max error after 0.5 s)`` from the onset and each jump."""
     from flatbrake.report.fig_friction import true_peak_mu
+    from flatbrake.tyre.surfaces import surface_params
+    from flatbrake.vehicle.road import contact_length
+    from flatbrake.vehicle.tyre_spec import TyreSpec
 
     t = np.asarray(res.t)
     vx = np.asarray(res.vehicle["vx"])
@@ -34,9 +37,15 @@ def convergence(sc, res) -> list[tuple[str, float, float]]:  # type: ignore[no-u
     events = [("onset", onset)] + [(f"jump at {s.start:g} m", t[np.argmax(x >= s.start)])
                                    for s in sc.road.segments[1:]]
     end = t[live][-1] if live.any() else t[-1]
+    # a window ends when the front of the contact patch (length L) reaches the next boundary:
+    # from there the tyre sees the blend of the two surfaces (docs/plants.md), the truth here
+    # the surface at the contact centre
+    surfaces = [surface_params(s.surface) for s in sc.road.segments]
+    half = 0.5 * contact_length(TyreSpec(kind=sc.tyre.kind), surfaces)
+    ends = [t[np.argmax(x + half >= s.start)] for s in sc.road.segments[1:]] + [end]
     out = []
     for i, (label, a) in enumerate(events):
-        b = events[i + 1][1] if i + 1 < len(events) else end
+        b = ends[i]
         sel = (t >= a) & (t < b) & live
         bad = sel & (np.abs(err) > 0.05)
         late = sel & (t > a + 0.5)
