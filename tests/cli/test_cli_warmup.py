@@ -54,6 +54,7 @@ def test_simulate_announces_a_compile_on_stderr(tmp_path: Path, capsys: pytest.C
     assert "flatbrake: ... done in" in err
 
 
+@pytest.mark.slow
 def test_empty_numba_cache_compiles_then_is_cached(tmp_path: Path) -> None:
     # a fresh process with an empty NUMBA_CACHE_DIR: the cheapest pair (constant), about 15 s
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "PYTHONPATH": str(SRC)}

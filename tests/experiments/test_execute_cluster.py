@@ -68,7 +68,7 @@ def scheduler(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
             p.terminate()
         for p in procs:
             try:
-                p.wait(timeout=30)
+                p.wait(timeout=5)  # a worker closing gracefully can take 30 s; nothing to keep
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
