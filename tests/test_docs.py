@@ -104,7 +104,6 @@ def test_plant_recipe_registers_the_plant(sliding_mass: ModuleType) -> None:
     assert isinstance(plant, cls) and plant.state_names == ("x", "vx", "omega", "theta", "z")
 
 
-@pytest.mark.slow
 def test_plant_recipe_stops_as_the_page_says(sliding_mass: ModuleType) -> None:
     params = sliding_mass.SlidingMassParams()
     plant = make_plant("sliding-mass", params, TyreSpec())
@@ -145,7 +144,6 @@ def pedal_map(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ModuleType]:
         sys.modules.pop("pedal_map", None)
 
 
-@pytest.mark.slow
 class TestControllerRecipe:
     """Registered for these tests only (the name ``pedal-map`` is the simulator page's too)."""
 

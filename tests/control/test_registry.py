@@ -105,7 +105,6 @@ def test_a_controller_registered_at_run_time_runs_in_a_simulation(registered: ty
     assert res.vehicle["vx_seen"][-1] < sc.v0
 
 
-@pytest.mark.slow
 def test_a_controller_registered_at_run_time_runs_compiled(registered: type) -> None:
     sc = apply_overrides(load_scenario("emergency-dry"), ["sim.t_max=0.3"])
     setup, env = _setup(sc)

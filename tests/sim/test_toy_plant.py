@@ -92,7 +92,6 @@ class PointMass(Plant):
 register_plant(PointMass)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["full", "constant"])
 def test_point_mass_stops_as_the_closed_form(controller: str) -> None:
     params = PointMassParams(mass=1200.0, mu=0.6)
@@ -117,7 +116,6 @@ def _plant_codes(dispatcher: Any) -> set[int]:
     return {len(sig[0].types[-1].types) for sig in dispatcher.signatures}
 
 
-@pytest.mark.slow
 def test_a_registered_plant_runs_in_memory_only() -> None:
     assert PLANTS["point-mass"] is PointMass and not is_builtin_plant(PointMass.kind)
     plant = make_plant("point-mass", PointMassParams(), TyreSpec())
