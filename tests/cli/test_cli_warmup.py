@@ -56,7 +56,8 @@ def test_simulate_announces_a_compile_on_stderr(tmp_path: Path, capsys: pytest.C
 
 @pytest.mark.slow
 def test_empty_numba_cache_compiles_then_is_cached(tmp_path: Path) -> None:
-    # a fresh process with an empty NUMBA_CACHE_DIR: the cheapest pair (constant), about 15 s
+    # a fresh process with an empty NUMBA_CACHE_DIR: the cheapest pair (constant), still the whole
+    # integrator and plant (about 2 min on 2 cores)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "PYTHONPATH": str(SRC)}
     warm = [*CLI, "warmup", "--controllers", "constant", "--plants", "quarter-car"]
     first = subprocess.run(warm, env=env, capture_output=True, text=True, timeout=600, check=False)

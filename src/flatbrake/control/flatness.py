@@ -319,7 +319,7 @@ def _peak_slip(vx: float, mp: np.ndarray) -> tuple[float, int]:
     so the first root lies in ``(0, W_P]``. In ``u = ln w``,
     ``ln P = ln(v_s Delta alpha) + (1 + 1/alpha) u - w - 2 ln g`` is nearly linear for small
     ``w`` (``g -> mu_s``): Newton in ``u`` from the root of that asymptote, bracketed in ``w``
-    (``docs/controller-model.md``, the peak of the steady characteristic).
+    (``docs/flatness.md`` §3, "Largest steady deceleration").
     """
     c = mp[ModelIndex.KAPPA] * vx / mp[ModelIndex.S0]
     if c <= 0.0:
