@@ -687,7 +687,7 @@ def warmup_cmd(controllers: str, plants: str) -> None:
     """Compile the simulator's kernels ahead and cache them on disk, once per plant and controller.
 
     A run compiles the kernel of its (plant, controller) pair the first time it is used
-    after an install or upgrade (usually 10-30 s on 2 cores); later runs load it from numba's disk cache.
+    after an install or upgrade (usually 1-2 min on 2 cores); later runs load it from numba's disk cache.
     Prints one line per pair with the time it took; quick when everything is cached. A
     controller is compiled only for the plants whose number of braked wheels it drives (the
     half-car controllers for the half car).

@@ -16,7 +16,7 @@ __all__ = ["COMPILE_TIME_HINT", "announce_compile", "compile_notice"]
 
 #: The cold-cache compile time of one (plant, controller) kernel, measured on a 2-core machine
 #: (docs/simulator.md, "Compile time").
-COMPILE_TIME_HINT = "usually 10-30 s on 2 cores"
+COMPILE_TIME_HINT = "usually 1-2 min on 2 cores"
 
 
 @contextmanager
