@@ -27,9 +27,9 @@ from flatbrake.vehicle.tyre_spec import TyreSpec
 V0 = 100.0 / 3.6
 
 
-def _run(surface, controller: str, params: dict, method: str, compiled=None):
+def _run(surface, controller: str, params: dict, method: str, compiled=None, **sim_settings):
     plant = QuarterCar(QuarterCarParams(), TyreSpec())
-    sim = SimParams(method=method, t_max=80.0)  # the locked ice stop takes 56 s
+    sim = SimParams(method=method, t_max=80.0, **sim_settings)  # the locked ice stop takes 56 s
     act = ActuatorParams()
     ctrl = make_controller(controller, params, controller_env(plant, sim, act))
     res = simulate(plant, ctrl, v0=V0, request=RequestParams(), sim=sim, actuator=act, sensors=SensorParams(),
@@ -56,6 +56,31 @@ def test_adaptive_matches_radau_within_1mm_and_0_1ms(surface, controller, params
     # the recorded trajectory (dense output) follows the reference too
     xs = ref.sol(res.t[:-1])
     assert np.max(np.abs(xs[1] - res.vehicle["vx"][:-1])) < 1e-3
+
+
+@pytest.mark.parametrize("surface", ["ice", "snow"])
+def test_third_order_stiff_step_is_more_accurate_at_the_same_tolerance(surface):
+    """ROS34PW2 (third order, local extrapolation) against the Rosenbrock 2(3) pair in the stiff mode.
+
+    Measured at rtol = atol = 1e-6 against Radau: on ice 0.0005 mm against 0.0034 mm in the
+    distance, 2.1e-8 against 3.2e-7 m/s in the recorded speed; on snow 6.2e-8 against 4.9e-7
+    m/s (docs/simulator.md, "Stiff tyre mode").
+    """
+    surf = surface_params(surface)
+    runs = {m: _run(surf, "full", {}, "adaptive", stiff_method=m, rtol=1e-6, atol=1e-6)
+            for m in ("ros23", "ros34pw2")}
+    plant = runs["ros23"][0]
+    ref = reference_stop(plant, TyreSpec().pack_surface(surf), 2500.0, V0, v_stop=0.05, method="Radau",
+                         rtol=1e-10, t_max=80.0)
+    dv, dx = {}, {}
+    for m, (_, res) in runs.items():
+        assert res.stopped and abs(res.meta["lock_time"] - ref.t_lock) < 1e-4
+        dx[m] = abs(res.vehicle["x"][-1] - ref.x_stop[0])
+        dv[m] = np.max(np.abs(ref.sol(res.t[:-1])[1] - res.vehicle["vx"][:-1]))
+    assert dx["ros34pw2"] < 1e-3 and dx["ros34pw2"] < dx["ros23"]
+    assert dv["ros34pw2"] < 0.3 * dv["ros23"]
+    # the same steps (at the 1 ms sample cap once the wheel is locked), twice the evaluations per step
+    assert runs["ros34pw2"][1].meta["rhs_evals"] > runs["ros23"][1].meta["rhs_evals"]
 
 
 def test_adaptive_takes_fewer_evaluations_than_rk4():
@@ -98,7 +123,8 @@ def test_half_car_runs_adaptive():
     assert abs(ad.vehicle["x"][-1] - rk4.vehicle["x"][-1]) < 1e-3
 
 
-@pytest.mark.parametrize(("key", "value"), [("method", "euler"), ("rtol", 0.5), ("atol", -1.0)])
+@pytest.mark.parametrize(("key", "value"), [("method", "euler"), ("rtol", 0.5), ("atol", -1.0),
+                                            ("stiff_method", "ros4")])
 def test_bad_method_settings_are_named(key, value):
     with pytest.raises(ParameterError, match=key):
         SimParams(**{key: value})

@@ -96,6 +96,7 @@ ICONF = Layout("integer run configuration", [
     Slot("TEETH", "-", 0, "tone-wheel teeth (0: ideal wheel speed)"),
     Slot("MAX_SUBSTEPS", "-", 1, "cap of RK4 sub-steps per plant step"),
     Slot("METHOD", "-", 0, "Method: 0 fixed-step RK4, 1 adaptive Bogacki-Shampine 3(2)"),
+    Slot("STIFF_METHOD", "-", 0, "adaptive, stiff tyre mode: 0 Rosenbrock 2(3), 1 Rosenbrock-W ROS34PW2"),
 ], enum="IConf")
 IConf = ICONF.index
 
@@ -942,13 +943,104 @@ def _ros23(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) ->
     return err
 
 
+#: Rosenbrock-W method ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3 with any Jacobian,
+#: embedded order 2, L-stable. ``gamma``, ``alpha_ij``, ``gamma_ij`` (i > j), ``b``, ``b - b_hat``.
+_RW_G = 0.435866521508459
+_RW_A21 = 0.87173304301691801
+_RW_A31, _RW_A32 = 0.84457060015369423, -0.11299064236484185
+_RW_G21 = -0.87173304301691801
+_RW_G31, _RW_G32 = -0.90338057013044082, 0.054180672388095326
+_RW_G41, _RW_G42, _RW_G43 = 0.24212380706095346, -1.2232505839045147, 0.54526025533510214
+_RW_B = (0.24212380706095346, -1.2232505839045147, 1.5452602553351020, 0.435866521508459)
+_RW_E = (0.24212380706095346 - 0.37810903145819369, -1.2232505839045147 + 0.096042292212423178,
+         1.5452602553351020 - 0.5, 0.435866521508459 - 0.2179332607542295)
+_RW_C = (0.0, _RW_A21, _RW_A31 + _RW_A32, 1.0)
+
+
+@register_jitable
+def _ros34(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) -> float:
+    """One linearly implicit step (the Rosenbrock-W method ROS34PW2) of ``hu`` plant steps, as :func:`_ros23`.
+
+    Increments ``W k_i = h f(x0 + sum_j alpha_ij k_j) + h J sum_j gamma_ij k_j`` with
+    ``W = I - h gamma J``, ``x1 = x0 + sum b_i k_i``; error ``sum (b_i - b_hat_i) k_i``; f at
+    ``x1`` into ``work[K4]`` (one more evaluation, for the dense output and the next step).
+    """
+    work, wwork, fconf = state.work, state.wwork, model.fconf
+    x0, xt, x1, f0, fs = work[Work.X_START], work[Work.X_TMP], work[Work.X_END], work[Work.K1], work[Work.K4]
+    k1, k2, k3, k4 = work[Work.K2], work[Work.K3], work[Work.X_DENSE], work[Work.K_DENSE]
+    jv = work[Work.SPARE]
+    lu, piv, jac = state.lu, state.piv, state.jac
+    ms = wwork[WWork.MB_STAGE]
+    nx = x0.shape[0]
+    h = hu * fconf[FConf.DT]
+    hg = h * _RW_G
+    if hg != state.fclock[FClock.LU_HD]:  # W = I - h gamma J changed (new step or new Jacobian): factor it
+        for i in range(nx):
+            for j in range(nx):
+                lu[i, j] = (1.0 if i == j else 0.0) - hg * jac[i, j]
+        _lu(lu, piv)
+        state.fclock[FClock.LU_HD] = hg
+    for i in range(nx):
+        k1[i] = h * f0[i]
+    _lu_solve(lu, piv, k1)
+    for stage in range(1, 4):
+        if stage == 1:
+            for i in range(nx):
+                xt[i] = x0[i] + _RW_A21 * k1[i]
+                jv[i] = _RW_G21 * k1[i]
+        elif stage == 2:
+            for i in range(nx):
+                xt[i] = x0[i] + _RW_A31 * k1[i] + _RW_A32 * k2[i]
+                jv[i] = _RW_G31 * k1[i] + _RW_G32 * k2[i]
+        else:
+            for i in range(nx):
+                xt[i] = x0[i] + k3[i]
+                jv[i] = _RW_G41 * k1[i] + _RW_G42 * k2[i] + _RW_G43 * k3[i]
+        _torque_at(state.mbn, u + _RW_C[stage] * hu, j_lo, j_hi, ms)
+        _blend_at(model, state, xt[model.iconf[IConf.IX]])
+        rhs_by_tag(model.ptag, model.pp, xt, ms, state.locked, model.table, state.surf, fs,
+                   wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ])
+        kk = k2 if stage == 1 else k3 if stage == 2 else k4
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += jac[i, j] * jv[j]
+            kk[i] = h * (fs[i] + acc)
+        _lu_solve(lu, piv, kk)
+    b1, b2, b3, b4 = _RW_B
+    for i in range(nx):
+        x1[i] = x0[i] + b1 * k1[i] + b2 * k2[i] + b3 * k3[i] + b4 * k4[i]
+    _torque_at(state.mbn, u + hu, j_lo, j_hi, ms)
+    _blend_at(model, state, x1[model.iconf[IConf.IX]])
+    rhs_by_tag(model.ptag, model.pp, x1, ms, state.locked, model.table, state.surf, fs,
+               wwork[WWork.FB], wwork[WWork.FN], wwork[WWork.TQ])
+    state.clock[Clock.RHS_EVALS] += 4
+    rtol, atol, tol = fconf[FConf.RTOL], fconf[FConf.ATOL], model.tol
+    e1, e2, e3, e4 = _RW_E
+    err = 0.0
+    for i in range(nx):
+        e = e1 * k1[i] + e2 * k2[i] + e3 * k3[i] + e4 * k4[i]
+        r = abs(e) / (atol * tol[i] + rtol * max(abs(x0[i]), abs(x1[i])))
+        if not r <= err:
+            err = r
+    return err
+
+
+@register_jitable(inline="always")
+def _stiff_step(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) -> float:
+    """The run's linearly implicit step (``IConf.STIFF_METHOD``: 0 ROS2(3), 1 ROS34PW2)."""
+    if model.iconf[IConf.STIFF_METHOD] == 1:
+        return _ros34(model, state, u, hu, j_lo, j_hi)
+    return _ros23(model, state, u, hu, j_lo, j_hi)
+
+
 @register_jitable(inline="always")
 def _try_step(model: Any, state: Any, u: float, hu: float, h_prop: float, j_lo: int,
               stiff: bool) -> tuple[float, float, float]:
     """Steps from ``u`` until the error test passes (each failure shrinks the step): ``(hu, h_prop, err)``."""
     while True:
         j_hi = max(j_lo, math.ceil(u + hu) - 1)
-        err = _ros23(model, state, u, hu, j_lo, j_hi) if stiff else _bs3(model, state, u, hu, j_lo, j_hi)
+        err = _stiff_step(model, state, u, hu, j_lo, j_hi) if stiff else _bs3(model, state, u, hu, j_lo, j_hi)
         if err <= 1.0 or hu <= _H_MIN:
             return hu, h_prop, err
         state.clock[Clock.STEPS_REJECTED] += 1
@@ -1236,7 +1328,7 @@ def _adaptive_step(model: Any, state: Any, rec: Any, i0: int, n: int, u: float,
         hu *= th
         u_end = u + hu
         if stiff:
-            _ros23(model, state, u, hu, j_lo, max(j_lo, math.ceil(u_end) - 1))
+            _stiff_step(model, state, u, hu, j_lo, max(j_lo, math.ceil(u_end) - 1))
         else:
             _bs3(model, state, u, hu, j_lo, max(j_lo, math.ceil(u_end) - 1))
         clock[Clock.STEPS_OK] += 1

@@ -140,6 +140,9 @@ _STOP_REASONS = {K.StopReason.NONE: "t_max", K.StopReason.STANDSTILL: "standstil
 #: ``IConf.METHOD`` by ``sim.method``.
 _METHODS = {"rk4": K.Method.RK4, "adaptive": K.Method.ADAPTIVE}
 
+#: ``IConf.STIFF_METHOD`` by ``sim.stiff_method``.
+_STIFF_METHODS = {"ros23": 0, "ros34pw2": 1}
+
 #: Scale of the adaptive method's absolute tolerance on a tyre-deformation state (m): a
 #: deformation of 1e-3 m carries the full friction force (sigma0 of order 1e2-1e3 1/m).
 TYRE_STATE_TOLERANCE = 1e-3
@@ -175,7 +178,8 @@ class _Run:
         iconf = K.ICONF.pack(IX=plant.idx_x, IVX=plant.idx_vx, N_WHEELS=nw, N_SUB=n_sub,
                              RECORD_EVERY=sim.record_every, N_STEPS_MAX=n_max, HOLD_STEPS=hold,
                              TEETH=sensors.teeth, MAX_SUBSTEPS=sim.max_substeps,
-                             METHOD=_METHODS[sim.method]).astype(np.int64)
+                             METHOD=_METHODS[sim.method],
+                             STIFF_METHOD=_STIFF_METHODS[sim.stiff_method]).astype(np.int64)
         fconf = K.FCONF.pack(DT=dt, DT_CONTROL=sim.dt_control, V_STOP=sim.v_stop,
                              WHEEL_NOISE=sensors.wheel_speed_noise, ACCEL_NOISE=sensors.accel_noise,
                              VX_NOISE=sensors.vx_noise, STIFFNESS_BOUND=sim.stiffness_bound,

@@ -201,6 +201,10 @@ class SimParams(Params):
     method: str = choice("rk4", ("rk4", "adaptive"),
                          doc="plant integrator: fixed-step RK4 at dt_plant, or the error-controlled "
                              "Bogacki-Shampine 3(2) pair (docs/simulator.md, 'Adaptive steps')")
+    stiff_method: str = choice("ros23", ("ros23", "ros34pw2"),
+                               doc="adaptive: the linearly implicit step of the stiff tyre mode, the "
+                                   "Rosenbrock 2(3) pair or the third-order Rosenbrock-W method ROS34PW2 "
+                                   "(docs/simulator.md, 'Stiff tyre mode')")
     rtol: float = param(1.0e-6, unit="-", lo=1e-12, hi=1e-2,
                         doc="adaptive: relative tolerance of the local error per step")
     atol: float = param(1.0e-6, unit="-", lo=1e-14, hi=1e-2,
