@@ -79,7 +79,8 @@ def test_third_order_stiff_step_is_more_accurate_at_the_same_tolerance(surface):
         dv[m] = np.max(np.abs(ref.sol(res.t[:-1])[1] - res.vehicle["vx"][:-1]))
     assert dx["ros34pw2"] < 1e-3 and dx["ros34pw2"] < dx["ros23"]
     assert dv["ros34pw2"] < 0.3 * dv["ros23"]
-    # the same steps (at the 1 ms sample cap once the wheel is locked), twice the evaluations per step
+    # the same steps (at the 1 ms sample cap once the wheel is locked), more evaluations per step
+    # (measured 1.7-1.8 times as many)
     assert runs["ros34pw2"][1].meta["rhs_evals"] > runs["ros23"][1].meta["rhs_evals"]
 
 

@@ -96,7 +96,7 @@ ICONF = Layout("integer run configuration", [
     Slot("TEETH", "-", 0, "tone-wheel teeth (0: ideal wheel speed)"),
     Slot("MAX_SUBSTEPS", "-", 1, "cap of RK4 sub-steps per plant step"),
     Slot("METHOD", "-", 0, "Method: 0 fixed-step RK4, 1 adaptive Bogacki-Shampine 3(2)"),
-    Slot("STIFF_METHOD", "-", 0, "adaptive, stiff tyre mode: 0 Rosenbrock 2(3), 1 Rosenbrock-W ROS34PW2"),
+    Slot("STIFF_METHOD", "-", 0, "StiffMethod of the adaptive method's stiff tyre mode"),
 ], enum="IConf")
 IConf = ICONF.index
 
@@ -157,6 +157,11 @@ class Status(IntEnum):
 class Method(IntEnum):
     RK4 = 0
     ADAPTIVE = 1
+
+
+class StiffMethod(IntEnum):
+    ROS23 = 0
+    ROS34PW2 = 1
 
 
 class StopReason(IntEnum):
@@ -885,6 +890,20 @@ def _jacobian(model: Any, state: Any, u: float, j_lo: int) -> None:
 
 
 @register_jitable
+def _factor_w(state: Any, hd: float) -> None:
+    """LU factors of ``W = I - hd J`` into ``state.lu``, unless they are those of this ``hd`` and Jacobian."""
+    if hd == state.fclock[FClock.LU_HD]:
+        return
+    lu, jac = state.lu, state.jac
+    nx = lu.shape[0]
+    for i in range(nx):
+        for j in range(nx):
+            lu[i, j] = (1.0 if i == j else 0.0) - hd * jac[i, j]
+    _lu(lu, state.piv)
+    state.fclock[FClock.LU_HD] = hd
+
+
+@register_jitable
 def _ros23(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) -> float:
     """One linearly implicit step (the modified Rosenbrock 2(3) pair) of ``hu`` plant steps, as :func:`_bs3`.
 
@@ -901,13 +920,7 @@ def _ros23(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) ->
     ms = wwork[WWork.MB_STAGE]
     nx = x0.shape[0]
     h = hu * fconf[FConf.DT]
-    hd = h * _ROS_D
-    if hd != state.fclock[FClock.LU_HD]:  # W = I - h d J changed (new step or new Jacobian): factor it
-        for i in range(nx):
-            for j in range(nx):
-                lu[i, j] = (1.0 if i == j else 0.0) - hd * state.jac[i, j]
-        _lu(lu, piv)
-        state.fclock[FClock.LU_HD] = hd
+    _factor_w(state, h * _ROS_D)
     for i in range(nx):
         r1[i] = f0[i]
     _lu_solve(lu, piv, r1)
@@ -973,13 +986,7 @@ def _ros34(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) ->
     ms = wwork[WWork.MB_STAGE]
     nx = x0.shape[0]
     h = hu * fconf[FConf.DT]
-    hg = h * _RW_G
-    if hg != state.fclock[FClock.LU_HD]:  # W = I - h gamma J changed (new step or new Jacobian): factor it
-        for i in range(nx):
-            for j in range(nx):
-                lu[i, j] = (1.0 if i == j else 0.0) - hg * jac[i, j]
-        _lu(lu, piv)
-        state.fclock[FClock.LU_HD] = hg
+    _factor_w(state, h * _RW_G)
     for i in range(nx):
         k1[i] = h * f0[i]
     _lu_solve(lu, piv, k1)
@@ -1029,7 +1036,7 @@ def _ros34(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) ->
 @register_jitable(inline="always")
 def _stiff_step(model: Any, state: Any, u: float, hu: float, j_lo: int, j_hi: int) -> float:
     """The run's linearly implicit step (``IConf.STIFF_METHOD``: 0 ROS2(3), 1 ROS34PW2)."""
-    if model.iconf[IConf.STIFF_METHOD] == 1:
+    if model.iconf[IConf.STIFF_METHOD] == StiffMethod.ROS34PW2:
         return _ros34(model, state, u, hu, j_lo, j_hi)
     return _ros23(model, state, u, hu, j_lo, j_hi)
 

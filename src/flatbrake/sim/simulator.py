@@ -141,7 +141,7 @@ _STOP_REASONS = {K.StopReason.NONE: "t_max", K.StopReason.STANDSTILL: "standstil
 _METHODS = {"rk4": K.Method.RK4, "adaptive": K.Method.ADAPTIVE}
 
 #: ``IConf.STIFF_METHOD`` by ``sim.stiff_method``.
-_STIFF_METHODS = {"ros23": 0, "ros34pw2": 1}
+_STIFF_METHODS = {"ros23": K.StiffMethod.ROS23, "ros34pw2": K.StiffMethod.ROS34PW2}
 
 #: Scale of the adaptive method's absolute tolerance on a tyre-deformation state (m): a
 #: deformation of 1e-3 m carries the full friction force (sigma0 of order 1e2-1e3 1/m).
