@@ -127,6 +127,32 @@ def _tuple_item(tp: Any) -> Any:
     return args[0] if args else Any
 
 
+def _over_default(f: dataclasses.Field, tp: type, value: Any) -> Any:
+    """A nested table laid over its field's default group, key by key.
+
+    A field whose default is not the group's class defaults (``default_factory`` returns,
+    say, a limiter with its own margin) keeps those defaults for the keys a table leaves
+    out; a table of one key changes that key only.
+    """
+    factory = f.default_factory
+    if not isinstance(value, Mapping) or factory is dataclasses.MISSING or factory is tp:
+        return value
+    base = factory()
+    if not isinstance(base, Params):
+        return value
+    return _deep_merge(base.to_dict(), value)
+
+
+def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
 def _is_params_type(tp: Any) -> bool:
     return isinstance(tp, type) and issubclass(tp, Params)
 
@@ -245,10 +271,11 @@ class Params:
             allowed = ", ".join(sorted(names))
             raise ParameterError(f"{prefix}: unknown key(s) {', '.join(unknown)}; allowed: {allowed}")
         kwargs: dict[str, Any] = {}
+        fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
         for key, value in data.items():
             tp = hints.get(key, Any)
             if _is_params_type(tp):
-                kwargs[key] = tp.from_dict(value, where=f"{prefix}.{key}")
+                kwargs[key] = tp.from_dict(_over_default(fields[key], tp, value), where=f"{prefix}.{key}")
             elif tp is float and isinstance(value, int) and not isinstance(value, bool):
                 kwargs[key] = float(value)
             elif typing.get_origin(tp) is tuple:

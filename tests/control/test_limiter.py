@@ -110,6 +110,19 @@ def test_jerk_aware_cut_solves_its_defining_equation() -> None:
         LimiterParams(margin=1.5)
 
 
+def test_jerk_aware_cut_from_rest_with_a_fast_filter_is_not_stuck_at_zero() -> None:
+    # flatness's 100 rad/s filter, default 1.5 % margin, 100 km/h, filter at rest: the bound
+    # falls steeply near the peak, and a search that keeps only its feasible end must still
+    # leave zero (it did not with 4 steps, and the filter stayed at rest for the whole stop)
+    m, fp = ControllerModelParams(), ShapingFilterParams(order=3, omega=100.0)
+    p = LimiterParams(kind="jerk", margin=0.015)
+    gain = 1.0 / (peak_impulse_factor(fp.order) * fp.omega)
+    d = limit_request_jerk_aware(11.77, 27.78, 0.0, m, p, fp)
+    bound = 0.8 * fl.max_jerk(27.78, -d, m) * gain
+    assert 0.9 * fl.max_decel(27.78, m) < d <= bound
+    assert d == pytest.approx(bound, rel=1e-5)
+
+
 def test_stop_weight_is_a_c2_smoothstep() -> None:
     stop = StopParams(v_hi=1.0, v_lo=0.5)
     v = np.linspace(0.0, 1.5, 3001)

@@ -41,6 +41,16 @@ def test_nested_controller_errors_name_the_key_path(override: str, match: str) -
         load_scenario("emergency-dry", overrides=[override])
 
 
+def test_one_key_of_a_group_with_controller_defaults_keeps_the_others() -> None:
+    # flatness's limiter is a 'decel' cut with a 1.5 % margin, its filter 100 rad/s: setting
+    # one key of either table changes that key only, not the group back to its class defaults
+    s = load_scenario("emergency-dry", overrides=["controller.params.limiter.margin=0.02",
+                                                  "controller.params.filter.order=4"])
+    m = s.controller.mapping()
+    assert m["limiter"]["kind"] == "decel" and m["limiter"]["margin"] == 0.02
+    assert m["filter"] == {"order": 4, "omega": 100.0}
+
+
 def test_changing_the_controller_fills_in_its_defaults() -> None:
     s = load_scenario("emergency-dry", overrides=["controller.params.torque=900", "controller.name=constant"])
     assert s.controller.mapping() == {"torque": 900.0, "ramp_time": 0.0, "only_wheel": -1}

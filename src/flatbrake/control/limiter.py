@@ -58,6 +58,8 @@ __all__ = [
 
 _KIND_DECEL = 0
 _KIND_JERK = 1
+_JERK_TOL = 1e-6  #: bracket width of the jerk-aware step search, relative to 1 + d (m/s^2)
+_JERK_ITER = 60  #: most Illinois steps of that search
 
 
 @dataclass(frozen=True)
@@ -131,8 +133,9 @@ def limit_jerk_core(d_req: float, vx: float, d_filt: float, mp: np.ndarray, marg
     :func:`~flatbrake.control.trajectory.peak_impulse_factor`), and the jerk bound
     ``J_max(vx, d)`` of the domain falls as ``d`` grows. The step is therefore cut to the
     largest ``D`` with ``D <= (1 - jerk_margin) J_max(vx, d_filt + D) gain``, i.e. the bound
-    at the *target* level (found by 4 Illinois false-position steps, keeping the feasible
-    side). Beyond the peak (``J_max(vx, d_filt) <= 0``) the request falls to the static
+    at the *target* level (found by Illinois false-position steps until the bracket is
+    below ``1e-6 (1 + d)`` m/s^2, keeping the feasible side: the bound falls steeply near
+    the peak, where a few steps would leave the feasible end at zero and the filter at rest). Beyond the peak (``J_max(vx, d_filt) <= 0``) the request falls to the static
     cut. Below ``v_off`` only the static cut.
     """
     d = limit_decel_core(d_req, vx, mp, margin)
@@ -148,7 +151,10 @@ def limit_jerk_core(d_req: float, vx: float, d_filt: float, mp: np.ndarray, marg
         return max(0.0, min(d, d_filt))
     d_lo = 0.0
     side = 0
-    for _ in range(4):
+    tol = _JERK_TOL * (1.0 + d)
+    for _ in range(_JERK_ITER):
+        if d_hi - d_lo <= tol:
+            break
         x = d_lo - g_lo * (d_hi - d_lo) / (g_hi - g_lo)
         gx = k * jerk_max_core(vx, -(d_filt + x), mp) * gain - x
         if gx >= 0.0:
