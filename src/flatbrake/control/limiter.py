@@ -135,7 +135,8 @@ def limit_jerk_core(d_req: float, vx: float, d_filt: float, mp: np.ndarray, marg
     largest ``D`` with ``D <= (1 - jerk_margin) J_max(vx, d_filt + D) gain``, i.e. the bound
     at the *target* level (found by Illinois false-position steps until the bracket is
     below ``1e-6 (1 + d)`` m/s^2, keeping the feasible side: the bound falls steeply near
-    the peak, where a few steps would leave the feasible end at zero and the filter at rest). Beyond the peak (``J_max(vx, d_filt) <= 0``) the request falls to the static
+    the peak, where a few steps would leave the feasible end at zero and the filter at
+    rest). Beyond the peak (``J_max(vx, d_filt) <= 0``) the request falls to the static
     cut. Below ``v_off`` only the static cut.
     """
     d = limit_decel_core(d_req, vx, mp, margin)
