@@ -104,23 +104,46 @@ def test_env_knows_the_nominal_actuator() -> None:
     assert actuator_lag(ActuatorParams()) == 0.0
     hyd = ActuatorParams(kind="hydraulic", omega_n=100.0, zeta=0.7)
     assert actuator_lag(hyd) == pytest.approx(0.014)
-    on = make_controller("flatness", {"actuator_compensation": True}, env).compiled().params
-    off = make_controller("flatness", {}, env).compiled().params  # off by default
-    assert on[FlatnessParam.ACT_LEAD] == pytest.approx(0.038)
-    assert off[FlatnessParam.ACT_LEAD] == 0.0
+    assert env.actuator_order == 1
+    lead = {mode: make_controller("flatness", {"actuator_compensation": mode}, env).compiled().params[
+        FlatnessParam.ACT_LEAD] for mode in ("off", "first-order", "all")}
+    default = make_controller("flatness", {}, env).compiled().params[FlatnessParam.ACT_LEAD]
+    assert lead == {"off": 0.0, "first-order": pytest.approx(0.038), "all": pytest.approx(0.038)}
+    assert default == lead["first-order"]  # a first-order lag is led by default
+
+
+def test_second_order_actuator_is_led_only_when_asked() -> None:
+    sc = apply_overrides(load_scenario("lag-emergency-dry"),
+                         ["actuator.kind=hydraulic", "actuator.omega_n=100", "actuator.zeta=0.7"])
+    from flatbrake.experiments.run import build_run
+
+    setup = build_run(sc)
+    env = controller_env(setup.plant, sc.sim, sc.actuator)
+    assert env.actuator_order == 2
+    lead = {mode: make_controller("flatness", {"actuator_compensation": mode}, env).compiled().params[
+        FlatnessParam.ACT_LEAD] for mode in ("off", "first-order", "all")}
+    assert lead == {"off": 0.0, "first-order": 0.0, "all": pytest.approx(0.014 + 0.008)}
+
+
+def test_bad_compensation_mode_is_named() -> None:
+    from flatbrake.errors import ScenarioError
+    from flatbrake.experiments.run import load_scenario as load_resolved
+
+    with pytest.raises(ScenarioError, match="compensation = True is not one of: off, first-order, all"):
+        load_resolved("lag-emergency-dry", overrides=["controller.params.actuator_compensation=true"])
 
 
 def test_ideal_actuator_runs_bitwise_unchanged() -> None:
     base = apply_overrides(load_scenario("emergency-wet"), ["initial_speed_kmh=40"])
     runs = [run_scenario(apply_overrides(base, [f"controller.params.actuator_compensation={v}"])).to_frame()
-            for v in ("true", "false")]
+            for v in ("all", "off")]
     np.testing.assert_array_equal(runs[0].brake_torque.to_numpy(), runs[1].brake_torque.to_numpy())
     np.testing.assert_array_equal(runs[0].vx.to_numpy(), runs[1].vx.to_numpy())
 
 
 def test_lead_shortens_the_lagging_stop_and_keeps_the_torque_safe() -> None:
     d = {}
-    for v in ("true", "false"):
+    for v in ("first-order", "off"):
         sc = apply_overrides(load_scenario("lag-emergency-dry"),
                              [f"controller.params.actuator_compensation={v}"])
         res = run_scenario(sc)
@@ -128,4 +151,4 @@ def test_lead_shortens_the_lagging_stop_and_keeps_the_torque_safe() -> None:
         assert res.stopped
         assert np.isfinite(df.brake_torque).all() and (df.brake_torque >= 0.0).all()
         d[v] = stopping_distance(res)
-    assert d["true"] < d["false"]
+    assert d["first-order"] < d["off"]

@@ -90,7 +90,8 @@ def test_parameters_carry_the_scenario_values_and_units(flatness_fmu: Path) -> N
     assert {k for k in params if not k.startswith("env.")} == set(_dotted(table))
     env = {"env.torque_max", "env.rate_max", "env.radius_wheel", "env.static_load_wheel", "env.inertia_wheel",
            "env.teeth", "env.vehicle_mass", "env.braked_mass", "env.cog_height", "env.lf", "env.lr",
-           "env.distribution", "env.front_share", "env.actuator_tau", "env.actuator_delay"}
+           "env.distribution", "env.front_share", "env.actuator_tau", "env.actuator_delay",
+           "env.actuator_order"}
     assert {k for k in params if k.startswith("env.")} == env
     assert all(v.variability == "fixed" and v.initial == "exact" for v in params.values())
     # the nominal model is the scenario's plant (model.source = "scenario" resolved at export)

@@ -144,6 +144,9 @@ class ControllerEnv:
         transfer function), 0 for an ideal one (``docs/feedback.md`` §9).
     actuator_delay : float
         Nominal pure delay of the brake actuator (s).
+    actuator_order : int
+        Order of the actuator's lag: 1 for a first-order ``lag`` actuator (``1 + s tau`` inverts
+        it exactly), 2 for a ``hydraulic`` or ``servo-valve`` one (``docs/feedback.md`` §9).
     """
 
     n_wheels: int
@@ -164,6 +167,7 @@ class ControllerEnv:
     inertia: tuple[float, ...] = ()
     actuator_tau: float = 0.0
     actuator_delay: float = 0.0
+    actuator_order: int = 1
 
     def __post_init__(self) -> None:
         if self.n_wheels < 1 or len(self.wheel_names) != self.n_wheels or len(self.radius) != self.n_wheels:
@@ -180,6 +184,8 @@ class ControllerEnv:
                 f"ControllerEnv: actuator_tau = {self.actuator_tau} s and actuator_delay = "
                 f"{self.actuator_delay} s must be >= 0"
             )
+        if self.actuator_order not in (1, 2):
+            raise ParameterError(f"ControllerEnv: actuator_order = {self.actuator_order!r} is not 1 or 2")
         if not self.dt > 0.0 or not self.torque_max > 0.0:
             raise ParameterError(
                 f"ControllerEnv: dt = {self.dt} s and torque_max = {self.torque_max} N m must be > 0"

@@ -19,7 +19,7 @@ from flatbrake.control.limiter import LimiterParams, StopParams
 from flatbrake.control.model import ControllerModelParams
 from flatbrake.control.shaping import ShapingFilterParams
 from flatbrake.control.wheel_filter import WheelFilterParams, filter_on
-from flatbrake.params import Params
+from flatbrake.params import Params, choice
 
 __all__ = [
     "FlatnessController",
@@ -69,10 +69,12 @@ class FlatnessFFInnerParams(Params):
                                             metadata={"doc": "wheel- and vehicle-speed filter (the "
                                                              "estimate bounded by the reading, "
                                                              "docs/wheel-filter.md §7)"})
-    actuator_compensation: bool = field(default=False, metadata={
-        "doc": "lead the feed-forward torque by the actuator's nominal lag + delay, so that the "
-               "applied torque follows the planned one (docs/feedback.md §9: shorter lagging stops, "
-               "more brief locks in the robustness campaign); no effect with an ideal actuator"})
+    actuator_compensation: str = choice("first-order", ("off", "first-order", "all"), doc=(
+        "lead the feed-forward torque by the actuator's nominal lag + delay, so that the applied "
+        "torque follows the planned one (docs/feedback.md §9): 'first-order' only for a first-order "
+        "'lag' actuator, which the lead inverts exactly; 'all' also a hydraulic or servo-valve one by "
+        "its first-order term (more brief locks in the robustness campaign); no effect with an ideal "
+        "actuator"))
 
 
 @dataclass(frozen=True)

@@ -154,6 +154,7 @@ __all__ = [
     "inverse_stage",
     "law_params",
     "law_state",
+    "lead_on",
     "lead_stage",
     "limiter_peak_stage",
     "limiter_stage",
@@ -856,9 +857,15 @@ def plan_values(p: Any, env: ControllerEnv) -> dict[str, float]:
         "V_HI": p.stop.v_hi,
         "TORQUE_MAX": env.torque_max,
         "RATE_MAX": env.rate_max,
-        "ACT_LEAD": (env.actuator_tau + env.actuator_delay) if getattr(p, "actuator_compensation", False)
-        else 0.0,
+        "ACT_LEAD": (env.actuator_tau + env.actuator_delay)
+        if lead_on(getattr(p, "actuator_compensation", "off"), env) else 0.0,
     }
+
+
+def lead_on(mode: str, env: ControllerEnv) -> bool:
+    """Whether the feed-forward is led (``docs/feedback.md`` §9): ``mode`` ``"all"``, or
+    ``"first-order"`` with a first-order actuator (``env.actuator_order`` 1)."""
+    return mode == "all" or (mode == "first-order" and env.actuator_order == 1)
 
 
 def loop_values(inner: InnerLoopParams, outer: OuterLoopParams, switch: SwitchParams,

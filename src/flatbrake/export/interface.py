@@ -231,6 +231,7 @@ _ENV_DOC: dict[str, tuple[str, str]] = {
     "inertia": ("kg m^2", "nominal spin inertia of the wheel"),
     "actuator_tau": ("s", "nominal first-order lag of the brake actuator (the feed-forward's lead)"),
     "actuator_delay": ("s", "nominal pure delay of the brake actuator (the feed-forward's lead)"),
+    "actuator_order": ("-", "order of the brake actuator's lag: 1 (first-order lag), 2 (hydraulic)"),
 }
 #: Env fields that are the FMU's structure, not parameters.
 _ENV_STRUCTURE = ("n_wheels", "wheel_names", "dt")

@@ -87,7 +87,7 @@ def controller_env(plant: Plant, sim: SimParams, actuator: ActuatorParams,
                          torque_max=actuator.torque_max, rate_max=actuator.rate_max, radius=plant.radius,
                          static_load=plant.normal_load, teeth=sensors.teeth if sensors is not None else 0,
                          inertia=inertia, actuator_tau=actuator_lag(actuator), actuator_delay=actuator.delay,
-                         **facts)
+                         actuator_order=2 if actuator.kind in ("hydraulic", "servo-valve") else 1, **facts)
 
 
 def actuator_lag(actuator: ActuatorParams) -> float:
