@@ -233,3 +233,35 @@ def test_flatness_learns_the_road_and_stops_near_the_limit(name: str, limit: flo
     assert np.max(np.abs(err[after])) < 0.05
     known = load_scenario(name, overrides=["controller.params.model.road=known"])
     assert np.all(np.asarray(run_scenario(known).vehicle["friction_scale"]) == 1.0)
+
+
+def _below_gate(theta0: float, mu_of_k, k: float, n: int, **kw: object) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """``n`` steady points at slip ``k`` (below the gate) from a confident estimate ``theta0``."""
+    ep = _params(**kw)
+    es = fe.estimator_initial_state(MP0)
+    es[fe.EstState.STARTED] = 0.0
+    re, vx, dt = 0.31, 15.0, 1e-3
+    m, fn = MP0[ModelIndex.MASS], MP0[ModelIndex.NORMAL_LOAD]
+    thetas = np.empty(n)
+    for i in range(n):
+        _step(es, ep, MP0, vx, vx * (1.0 - k) / re, -mu_of_k(k) * fn / m, True, True, re, 0.0, True, dt)
+        if i == 0:
+            es[fe.EstState.THETA], es[fe.EstState.P] = theta0, 1e-4  # a confident estimate, e.g. snow
+        thetas[i] = es[fe.EstState.THETA]
+    return thetas
+
+
+def test_below_the_gate_a_point_far_above_the_model_counts_and_one_below_does_not() -> None:
+    # snow, then dry: the wheel rolls at a slip far below the gate (0.3 x the peak slip) with the
+    # dry road's friction there; the model believing snow is far below it
+    dry = lambda k: fe.model_steady_mu(k, 15.0, 1.0, True, MP0)[0]  # noqa: E731
+    k = 0.015
+    assert k < 0.3 * peak_slip_velocity(15.0, DRY) / 15.0
+    up = _below_gate(0.3, dry, k, 300)
+    off = _below_gate(0.3, dry, k, 300, gate_up=0.0)
+    assert up[200] == pytest.approx(1.0, abs=0.05)  # within 0.2 s
+    mu_prior = max_decel(15.0, DRY) * DRY.mass / DRY.normal_load
+    assert off[-1] == pytest.approx((dry(k) - 0.02) / mu_prior, rel=1e-6)  # only the lower bound
+    # the apply's transient reads less than the model at a small slip: it does not lower the estimate
+    low = _below_gate(1.0, lambda k: 0.5 * dry(k), k, 300)
+    assert (low == 1.0).all()

@@ -44,8 +44,9 @@ def default_limiter() -> LimiterParams:
 
 
 def _default_wheel_filter() -> WheelFilterParams:
-    """The flatness controllers' wheel filter: the shared defaults, the estimate bounded by the reading."""
-    return WheelFilterParams(reading_bound=10.0)
+    """The flatness controllers' wheel filter: the shared defaults, the estimate bounded by the reading
+    (a decelerating wheel's) and by the wheel equation (an accelerating wheel's, docs/wheel-filter.md §7)."""
+    return WheelFilterParams(reading_bound=10.0, spin_up_margin=1.5)
 
 
 @dataclass(frozen=True)

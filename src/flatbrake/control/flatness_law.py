@@ -121,6 +121,7 @@ from flatbrake.control.wheel_filter import (
     speed_filter_step,
     wheel_filter_command,
     wheel_filter_predict,
+    wheel_filter_spin_up,
     wheel_filter_spread,
     wheel_filter_step,
 )
@@ -370,15 +371,19 @@ def measure_stage(state: Any, params: Any, vx: float, om: float, ax: float,
 
 
 @register_jitable(inline="always")
-def predict_stage(state: Any, params: Any, mb: float, alpha: float, jerk: float) -> None:
+def predict_stage(state: Any, params: Any, mb: float, alpha: float, jerk: float,
+                  peak_torque: float = math.nan) -> None:
     """The filters' inputs for the coming interval: the torque, the model's wheel acceleration and jerk.
 
     ``alpha = (a_c - dvr/dt)/re`` of the inverse at mid-sample (NaN outside its domain and in
-    the final phase: the last prediction stays); ``jerk`` the commanded ``j_c``.
+    the final phase: the last prediction stays); ``jerk`` the commanded ``j_c``;
+    ``peak_torque`` the model's peak tyre torque ``re m a_max`` for the spin-up bound
+    (``docs/wheel-filter.md`` §7; NaN: none).
     """
     fs = state[_WFS_AT:_AFS_AT]
     fp = params[_WF_AT:_MODEL_AT]
     wheel_filter_command(fs, mb)
+    wheel_filter_spin_up(fs, fp, peak_torque, mb, params[_MODEL_AT + ModelIndex.INERTIA])
     wheel_filter_predict(fs, fp, alpha)
     wheel_filter_predict(state[_AFS_AT:_SFS_AT], fp, jerk)
 
@@ -827,7 +832,8 @@ def flatness_step(state: Any, params: Any, meas: Any, request: float, dt: float,
     outputs_stage(outputs_out, mode, v_k, a_k, vr, tflag, beta, -a_c, omega_ref, mb_ff, ratio)
     advance_stage(s, ad, bd, c, x, work, r, outer_on, da, dj, du, dt, a_lim, limited, idle)
     peak_guard_stage(outputs_out, s, es, estimate, outer_on, da, vx, mp, a_max, vr_peak)
-    predict_stage(state, params, mb, (a_c - 2.0 * (vr - vr_k) / dt) / re_k, j_c)
+    predict_stage(state, params, mb, (a_c - 2.0 * (vr - vr_k) / dt) / re_k, j_c,
+                  re * mp[ModelIndex.MASS] * a_max)
     torque_out[:] = lead_stage(params, mp, mb, j_mid)
 
 

@@ -129,6 +129,10 @@ class FrictionEstimatorParams(Params):
     slip_gate: float = param(0.3, unit="-", lo=0.0, hi=1.0,
                              doc="rls: no update below this share of the prior's peak slip (the tyre's "
                                  "transient at the start of a stop is not its steady characteristic)")
+    gate_up: float = param(2.0, unit="-", lo=0.0, hi=100.0,
+                           doc="rls: below the slip gate, a point more than this many standard deviations "
+                               "of the innovation above the model still counts (a low-to-high jump, where "
+                               "the wheel rolls at a small slip; docs/friction-estimation.md §3; 0: none)")
     slip_min: float = param(0.0005, unit="-", lo=0.0, hi=0.5, doc="no update below this practical slip")
     xbs_level: float = param(0.1, unit="-", lo=0.0, hi=1.0,
                              doc="xbs: the wheel is at its peak where dmu/dslip falls below this share of "
@@ -161,6 +165,8 @@ ESTIMATOR_SLOTS: tuple[Slot, ...] = (
     Slot("EST_KIND", "-", 0.0, "estimator: 0 'rls', 1 'xbs'"),
     Slot("EST_SCALING", "-", 0.0, "theta scales: 0 the whole characteristic, 1 the Stribeck function only"),
     Slot("EST_GATE", "-", 0.3, "RLS: no update below this share of the prior's peak slip"),
+    Slot("EST_GATE_UP", "-", 0.0, "RLS: below the gate, points this many innovation deviations above the "
+                                  "model still count (0: none)"),
     Slot("EST_FORCE", "-", 0.0, "measured force: 0 'vehicle' (-m ax), 1 'wheel' ((Mb - J dOmega/dt)/re)"),
     Slot("EST_T_F", "s", 0.01, "low-pass time constant of the measured friction and slip"),
     Slot("EST_T_MEM", "s", 0.1, "memory of the estimate"),
@@ -216,6 +222,7 @@ def estimator_slot_values(road: str, p: FrictionEstimatorParams) -> dict[str, fl
         "EST_KIND": float(p.kind_code),
         "EST_SCALING": 0.0 if p.scaling == "characteristic" else 1.0,
         "EST_GATE": p.slip_gate,
+        "EST_GATE_UP": p.gate_up,
         "EST_FORCE": 0.0 if p.force == "vehicle" else 1.0,
         "EST_T_F": p.filter_time,
         "EST_T_MEM": p.memory_time,
@@ -341,7 +348,8 @@ def rls_core(es: Any, ep: Any, mp0: Any, vx: float, k: float, mu: float, mu_prio
     # the road gives at least the friction measured: the model's peak may not lie below it
     # (the scaled model's peak is at least theta times the prior's)
     theta_lo = min((mu - ep[EstParam.EST_NOISE]) / mu_prior, ep[EstParam.EST_SCALE_MAX])
-    if k < ep[EstParam.EST_GATE] * k_prior:
+    below = k < ep[EstParam.EST_GATE] * k_prior
+    if below and not ep[EstParam.EST_GATE_UP] > 0.0:
         es[EstState.THETA] = max(es[EstState.THETA], theta_lo)
         return
     p0 = ep[EstParam.EST_P0]
@@ -360,6 +368,11 @@ def rls_core(es: Any, ep: Any, mp0: Any, vx: float, k: float, mu: float, mu_prio
          + (t_relax * (mu - es[EstState.MU_PREV]) / dt) ** 2)
     s = phi * phi * p + r
     e = mu - h
+    if below and not e > ep[EstParam.EST_GATE_UP] * math.sqrt(s):
+        # below the gate only a point with clearly more friction than the model counts (the
+        # apply's transient, force behind slip, reads as less; noise alone would bias it up)
+        es[EstState.THETA] = max(theta, theta_lo)
+        return
     es[EstState.NIS] += a * (e * e / s - es[EstState.NIS])
     if es[EstState.NIS] > ep[EstParam.EST_RESET]:
         # the road changed: forget what was learnt (the innovation stayed far outside its spread)

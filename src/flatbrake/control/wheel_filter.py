@@ -70,6 +70,7 @@ __all__ = [
     "wheel_blocks",
     "wheel_filter_command",
     "wheel_filter_predict",
+    "wheel_filter_spin_up",
     "wheel_filter_spread",
     "wheel_filter_step",
 ]
@@ -123,6 +124,12 @@ class WheelFilterParams(Params):
                                      "standard deviations of a reading (the learnt noise, at least `noise`) "
                                      "above the reading, the mean speed over the last tooth interval "
                                      "(docs/wheel-filter.md §7; 0: no bound)")
+    spin_up_margin: float = param(0.0, unit="-", lo=0.0, hi=100.0,
+                                  doc="flatness controllers, with `reading_bound`: an accelerating wheel's "
+                                      "estimate stays below twice the reading + sqrt(2 pitch a_up), a_up the "
+                                      "largest spin-up the wheel equation allows with the model's peak force "
+                                      "times this factor against the brake torque (docs/wheel-filter.md §7; "
+                                      "0: no bound)")
     period_max: float = param(0.1, unit="s", lo=1.0e-4, hi=10.0,
                               doc="longest tooth period the measurement model assumes (low speed)")
     prediction: bool = field(default=True, metadata={
@@ -153,6 +160,7 @@ WHEEL_FILTER_PARAMS = Layout("wheel-filter parameters", [
     Slot("AP12_0", "m^2/s^5", 0.0, "steady covariance of the acceleration filter (start)"),
     Slot("AP22_0", "m^2/s^6", 0.0, "steady covariance of the acceleration filter (start)"),
     Slot("BOUND", "-", 0.0, "a decelerating wheel's estimate at most the reading + BOUND reading deviations"),
+    Slot("SPIN_UP", "-", 0.0, "factor on the model's peak tyre torque of the spin-up bound (0: none)"),
     Slot("SPREAD_GAIN", "-", 0.0, "h / band_time: weight of a new sample in the noise estimate of the "
                                   "speed spread when the filter's noise is fixed (0: no spread)"),
 ], enum="WFParam")
@@ -172,6 +180,7 @@ WHEEL_FILTER_STATE = Layout("wheel-filter state", [
     Slot("NOISE_VAR", "rad^2/s^2", 0.0, "estimated variance of one reading (second differences / 6)"),
     Slot("N_READ", "-", 0.0, "finite readings so far"),
     Slot("A_IN", "rad/s^2", 0.0, "predicted wheel acceleration over the current interval (input)"),
+    Slot("A_UP", "rad/s^2", -1.0, "largest spin-up of the wheel over the current interval (< 0: none)"),
 ], enum="WFState")
 WFState = WHEEL_FILTER_STATE.index
 
@@ -217,6 +226,7 @@ def pack_wheel_filter(p: WheelFilterParams, dt: float, teeth: int = 0, inertia: 
         PREDICT=1.0 if p.prediction else 0.0,
         SPREAD_GAIN=dt / p.band_time if on and p.band_time > 0.0 else 0.0,
         BOUND=p.reading_bound,
+        SPIN_UP=p.spin_up_margin if teeth > 0 else 0.0,
     )
 
 
@@ -280,6 +290,20 @@ def wheel_blocks(state: Any, params: Any, at_state: int, at_params: int, w: int,
 def wheel_filter_command(fs: Any, mb: float) -> None:
     """Tell the filter the brake torque commanded for the coming interval (N m)."""
     fs[WFState.MB] = mb
+
+
+@register_jitable
+def wheel_filter_spin_up(fs: Any, fp: Any, peak_torque: float, mb: float, inertia: float) -> None:
+    """Tell the filter the largest spin-up of the coming interval: ``(c re F_peak - Mb)/J`` (rad/s^2).
+
+    ``peak_torque`` is the model's peak tyre torque ``re F_peak`` (N m), ``c`` the parameter
+    ``spin_up_margin`` (``SPIN_UP``); without it, or a non-finite value, no bound.
+    """
+    c = fp[WFParam.SPIN_UP]
+    if c > 0.0 and inertia > 0.0 and math.isfinite(peak_torque) and math.isfinite(mb):
+        fs[WFState.A_UP] = max(c * peak_torque - mb, 0.0) / inertia
+    else:
+        fs[WFState.A_UP] = -1.0
 
 
 @register_jitable
@@ -403,11 +427,18 @@ def wheel_filter_step(fs: Any, fp: Any, z: float, dt: float) -> tuple[float, flo
     tp = _tooth_period(fp, z if math.isfinite(z) else fs[WFState.OMEGA])
     kalman2_step(fs, z, dt, sigma2, fp[WFParam.Q], bu, tp)
     bound = fp[WFParam.BOUND]
-    if bound > 0.0 and math.isfinite(z) and fs[WFState.D] - bu < 0.0:
-        # a decelerating wheel was faster during the tooth interval the reading averages (or,
-        # without an edge, turned less than a pitch since the last one): it is not faster now
+    if bound > 0.0 and math.isfinite(z):
         spread = math.sqrt(max(fs[WFState.NOISE_VAR], fp[WFParam.NOISE] ** 2))
-        fs[WFState.OMEGA] = min(fs[WFState.OMEGA], z + bound * spread)
+        if fs[WFState.D] - bu < 0.0:
+            # a decelerating wheel was faster during the tooth interval the reading averages (or,
+            # without an edge, turned less than a pitch since the last one): it is not faster now
+            fs[WFState.OMEGA] = min(fs[WFState.OMEGA], z + bound * spread)
+        elif fs[WFState.A_UP] >= 0.0:
+            # an accelerating wheel ended the interval the reading averages below twice the
+            # reading (constant acceleration from a speed >= 0), and since the last edge it turned
+            # less than a pitch, gaining less than sqrt(2 pitch a_up)
+            gain = math.sqrt(2.0 * fp[WFParam.PITCH] * fs[WFState.A_UP])
+            fs[WFState.OMEGA] = min(fs[WFState.OMEGA], 2.0 * max(z, 0.0) + gain + bound * spread)
     if fs[WFState.OMEGA] <= 0.0:
         # a wheel at rest does not decelerate further (else a negative acceleration and the lag
         # model could explain a reading > 0 with a wheel "at rest" for ever)
