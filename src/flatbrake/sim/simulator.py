@@ -45,7 +45,7 @@ from flatbrake.vehicle.registry import PLANTS, is_builtin_plant, make_plant, pla
 from flatbrake.vehicle.road import Road
 from flatbrake.vehicle.tone_wheel import TONE_STATE, tone_wheel_start
 
-__all__ = ["CompileHook", "actuator_lag", "compile_kernels", "controller_env", "make_plant",
+__all__ = ["CompileHook", "actuator_lag", "actuator_order", "compile_kernels", "controller_env", "make_plant",
            "set_compile_hook", "simulate", "warm_up"]
 
 #: Simulated time per kernel call when a progress callback is given (s).
@@ -87,7 +87,16 @@ def controller_env(plant: Plant, sim: SimParams, actuator: ActuatorParams,
                          torque_max=actuator.torque_max, rate_max=actuator.rate_max, radius=plant.radius,
                          static_load=plant.normal_load, teeth=sensors.teeth if sensors is not None else 0,
                          inertia=inertia, actuator_tau=actuator_lag(actuator), actuator_delay=actuator.delay,
-                         actuator_order=2 if actuator.kind in ("hydraulic", "servo-valve") else 1, **facts)
+                         actuator_order=actuator_order(actuator), **facts)
+
+
+#: Actuator kinds with a second-order (small-signal) response.
+_SECOND_ORDER = ("hydraulic", "servo-valve")
+
+
+def actuator_order(actuator: ActuatorParams) -> int:
+    """Order of the actuator's lag: 2 for the second-order kinds, else 1 (``ideal``: no lag at all)."""
+    return 2 if actuator.kind in _SECOND_ORDER else 1
 
 
 def actuator_lag(actuator: ActuatorParams) -> float:
@@ -98,7 +107,7 @@ def actuator_lag(actuator: ActuatorParams) -> float:
     """
     if actuator.kind == "lag":
         return float(actuator.tau)
-    if actuator.kind in ("hydraulic", "servo-valve"):
+    if actuator.kind in _SECOND_ORDER:
         return 2.0 * float(actuator.zeta) / float(actuator.omega_n)
     return 0.0
 
