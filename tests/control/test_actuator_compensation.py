@@ -94,6 +94,12 @@ def test_no_lead_is_the_torque_itself_and_never_negative() -> None:
     assert lead_stage(params, mp, 2400.0, -1.0e6) == params[FlatnessParam.TORQUE_MAX]
 
 
+def _leads(env) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """The feed-forward's lead (s) of ``flatness`` in ``env`` per ``actuator_compensation`` mode."""
+    return {mode: make_controller("flatness", {"actuator_compensation": mode}, env).compiled().params[
+        FlatnessParam.ACT_LEAD] for mode in ("off", "first-order", "all")}
+
+
 def test_env_knows_the_nominal_actuator() -> None:
     sc = load_scenario("lag-emergency-dry")
     from flatbrake.experiments.run import build_run
@@ -105,8 +111,7 @@ def test_env_knows_the_nominal_actuator() -> None:
     hyd = ActuatorParams(kind="hydraulic", omega_n=100.0, zeta=0.7)
     assert actuator_lag(hyd) == pytest.approx(0.014)
     assert env.actuator_order == 1
-    lead = {mode: make_controller("flatness", {"actuator_compensation": mode}, env).compiled().params[
-        FlatnessParam.ACT_LEAD] for mode in ("off", "first-order", "all")}
+    lead = _leads(env)
     default = make_controller("flatness", {}, env).compiled().params[FlatnessParam.ACT_LEAD]
     assert lead == {"off": 0.0, "first-order": pytest.approx(0.038), "all": pytest.approx(0.038)}
     assert default == lead["first-order"]  # a first-order lag is led by default
@@ -120,8 +125,7 @@ def test_second_order_actuator_is_led_only_when_asked() -> None:
     setup = build_run(sc)
     env = controller_env(setup.plant, sc.sim, sc.actuator)
     assert env.actuator_order == 2
-    lead = {mode: make_controller("flatness", {"actuator_compensation": mode}, env).compiled().params[
-        FlatnessParam.ACT_LEAD] for mode in ("off", "first-order", "all")}
+    lead = _leads(env)
     assert lead == {"off": 0.0, "first-order": 0.0, "all": pytest.approx(0.014 + 0.008)}
 
 

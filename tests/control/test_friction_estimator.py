@@ -239,7 +239,6 @@ def _below_gate(theta0: float, mu_of_k, k: float, n: int, **kw: object) -> np.nd
     """``n`` steady points at slip ``k`` (below the gate) from a confident estimate ``theta0``."""
     ep = _params(**kw)
     es = fe.estimator_initial_state(MP0)
-    es[fe.EstState.STARTED] = 0.0
     re, vx, dt = 0.31, 15.0, 1e-3
     m, fn = MP0[ModelIndex.MASS], MP0[ModelIndex.NORMAL_LOAD]
     thetas = np.empty(n)

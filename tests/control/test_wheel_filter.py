@@ -244,6 +244,14 @@ def test_speed_spread_is_the_steady_deviation_at_the_learnt_noise() -> None:
     assert wheel_filter_spread(fs, pack_wheel_filter(WheelFilterParams(kind="off"), DT)) == 0.0
 
 
+def _spinning_up(fp: np.ndarray) -> np.ndarray:
+    """A started filter that believes its wheel spins up: 30 rad/s, +70 rad/s^2."""
+    fs = WHEEL_FILTER_STATE.defaults()
+    wheel_filter_step(fs, fp, 30.0, DT)
+    fs[WFState.OMEGA], fs[WFState.D] = 30.0, 70.0
+    return fs
+
+
 def test_an_estimate_spinning_up_on_a_locked_wheel_is_bounded_by_the_wheel_equation() -> None:
     # the filter believes the wheel spins up (30 rad/s, +70 rad/s^2) while the reading of a locked
     # wheel has decayed to 0; with the brake torque above the model's peak tyre torque the wheel
@@ -252,17 +260,13 @@ def test_an_estimate_spinning_up_on_a_locked_wheel_is_bounded_by_the_wheel_equat
     free = pack_wheel_filter(_kalman(reading_bound=10.0), DT, 48, 1.2)
     out = {}
     for name, p in (("bounded", fp), ("free", free)):
-        fs = WHEEL_FILTER_STATE.defaults()
-        wheel_filter_step(fs, p, 30.0, DT)
-        fs[WFState.OMEGA], fs[WFState.D] = 30.0, 70.0
+        fs = _spinning_up(p)
         wheel_filter_spin_up(fs, p, 300.0, 500.0, 1.2)  # 1.5 x 300 N m < 500 N m of brake
         out[name], _ = wheel_filter_step(fs, p, 0.0, DT)
     assert out["bounded"] <= 10.0 * 0.01 + 1e-12  # the design noise is the spread
     assert out["free"] > 20.0
     # a torque below the peak allows a spin-up of (1.5 re F - Mb)/J: at most sqrt(2 pitch a_up) above 2 z
-    fs = WHEEL_FILTER_STATE.defaults()
-    wheel_filter_step(fs, fp, 30.0, DT)
-    fs[WFState.OMEGA], fs[WFState.D] = 30.0, 70.0
+    fs = _spinning_up(fp)
     wheel_filter_spin_up(fs, fp, 300.0, 200.0, 1.2)
     a_up = (450.0 - 200.0) / 1.2
     assert fs[WFState.A_UP] == pytest.approx(a_up)
